@@ -1,0 +1,3 @@
+"""granpipe: discrete-element simulations of granular chains in vibrated tubes."""
+
+__version__ = "0.1.0"

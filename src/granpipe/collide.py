@@ -1,0 +1,134 @@
+"""One collision, measured against its closed form (SPEC section 2).
+
+A calibration tool: :func:`collide` runs a single grain-wall or grain-grain
+collision with any integrator and returns the measured and closed-form
+duration, velocity restitution, kinetic-energy ratio and peak overlap with
+their relative errors.
+
+A wall moving at constant speed u is the scene's sinusoidal wall at a drive
+of 0.1 Hz met at its zero crossing (A = u / omega): over a contact of ~50 us
+its speed departs from u by u (omega t)^2 / 2 < 1e-12 u, far below every
+tolerance, and the collision exercises the moving-wall code of the kernel.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+from granpipe import physics
+from granpipe.scene import Scene, SceneError
+from granpipe.simulate import run_kernel
+from granpipe.kernels import layout as L
+
+SLOW_DRIVE_HZ = 0.1
+PARTNERS = ("wall", "grain")
+
+
+@dataclass(frozen=True)
+class Measure:
+    measured: float
+    closed_form: float
+
+    @property
+    def relative_error(self) -> float:
+        return abs(self.measured - self.closed_form) / abs(self.closed_form)
+
+
+@dataclass(frozen=True)
+class CollisionReport:
+    partner: str
+    speed_m_s: float
+    wall_speed_m_s: float
+    integrator: str
+    wall_clock_s: float
+    duration_s: Measure
+    velocity_restitution: Measure
+    kinetic_energy_ratio: Measure
+    peak_overlap_m: Measure
+
+    def to_dict(self) -> dict:
+        out = {k: v for k, v in asdict(self).items() if not isinstance(v, dict)}
+        for name in ("duration_s", "velocity_restitution", "kinetic_energy_ratio", "peak_overlap_m"):
+            m = getattr(self, name)
+            out[name] = {"measured": m.measured, "closed_form": m.closed_form,
+                         "relative_error": m.relative_error}
+        return out
+
+
+def collision_scene(partner: str, speed_m_s: float, wall_speed_m_s: float = 0.0,
+                    integration: dict | None = None, grains: dict | None = None,
+                    eta_sep: float = 0.9) -> Scene:
+    """The scene of one collision at approach speed ``speed_m_s`` [m/s].
+
+    wall: one grain touching the left wall at t = 0, approaching it at
+    ``speed_m_s`` relative to the wall, which moves towards the grain at
+    ``wall_speed_m_s``. grain: two grains touching at t = 0 in the middle of a
+    long tube with static walls, approaching each other at ``speed_m_s``.
+    """
+    if partner not in PARTNERS:
+        raise SceneError(f"partner = {partner!r}: must be one of {', '.join(PARTNERS)}")
+    if not (isinstance(speed_m_s, (int, float)) and speed_m_s > 0 and math.isfinite(speed_m_s)):
+        raise SceneError(f"speed = {speed_m_s!r}: must be a finite number > 0 [m/s]")
+    if partner == "grain" and wall_speed_m_s != 0.0:
+        raise SceneError(f"wall_speed = {wall_speed_m_s!r}: only a wall collision has a wall speed")
+    grains = {"N": 1 if partner == "wall" else 2, **(grains or {})}
+    d = grains.get("diameter_m", 5.0e-3)
+    length = 0.1
+    base = {
+        "grains": grains,
+        "tube": {"length_m": length},
+        "contact": {"eta_sep": eta_sep},
+        "observables": {"energy": False, "impacts": False, "episodes": True},
+    }
+    if partner == "wall":
+        omega = 2.0 * math.pi * SLOW_DRIVE_HZ
+        base["drive"] = {"amplitude_m": abs(wall_speed_m_s) / omega, "frequency_Hz": SLOW_DRIVE_HZ}
+        base["effects"] = {"wall_motion": wall_speed_m_s != 0.0}
+        base["initial"] = {"positions_m": [d / 2.0], "velocities_m_s": [wall_speed_m_s - speed_m_s]}
+        if wall_speed_m_s < 0:
+            raise SceneError(f"wall_speed = {wall_speed_m_s!r}: must be >= 0 (towards the grain) [m/s]")
+    else:
+        base["drive"] = {"amplitude_m": 0.0, "frequency_Hz": SLOW_DRIVE_HZ}
+        base["effects"] = {"wall_motion": False}
+        base["initial"] = {"positions_m": [length / 2 - d / 2, length / 2 + d / 2],
+                           "velocities_m_s": [speed_m_s / 2.0, -speed_m_s / 2.0]}
+    scene = Scene.from_dict(base)
+    d_ = physics.derive(scene)
+    k, mu = (d_.k_wall, d_.mass_kg) if partner == "wall" else (d_.k_grain, d_.mass_kg / 2.0)
+    duration = physics.contact_duration_s(k, mu, speed_m_s, eta_sep)
+    integ = {"periods": 1, "duration_s": 1.5 * duration, **(integration or {})}
+    return scene.replace(integration=integ)
+
+
+def collide(partner: str = "wall", speed_m_s: float = 1.0, wall_speed_m_s: float = 0.0,
+            integration: dict | None = None, grains: dict | None = None,
+            eta_sep: float = 0.9) -> CollisionReport:
+    """Run one collision and compare it with the closed-form Hertz results."""
+    scene = collision_scene(partner, speed_m_s, wall_speed_m_s, integration, grains, eta_sep)
+    arr, wall_s = run_kernel(scene, progress=False)
+    if arr.cnt[L.CN_EPISODES] != 1:
+        raise RuntimeError(f"expected one contact episode, the run recorded {arr.cnt[L.CN_EPISODES]}")
+    ep = arr.episodes[0]
+    d = physics.derive(scene)
+    k, mu = (d.k_wall, d.mass_kg) if partner == "wall" else (d.k_grain, d.mass_kg / 2.0)
+    restitution = ep[L.EP_EXIT_SPEED] / ep[L.EP_ENTRY_SPEED]
+    e = physics.velocity_restitution(eta_sep)
+    # The energy ratio comes from the final velocities, independently of the
+    # episode's overlap rates: relative motion in the wall's or the pair's frame.
+    end_s = scene.integration.duration_s
+    if partner == "wall":
+        wall_v = d.wall_speed_amplitude_m_s * math.cos(d.omega_rad_s * end_s)
+        exit_relative = arr.v[0] - wall_v
+    else:
+        exit_relative = arr.v[1] - arr.v[0]
+    energy_ratio = exit_relative**2 / speed_m_s**2
+    return CollisionReport(
+        partner=partner, speed_m_s=speed_m_s, wall_speed_m_s=wall_speed_m_s,
+        integrator=scene.integration.integrator, wall_clock_s=wall_s,
+        duration_s=Measure(ep[L.EP_END] - ep[L.EP_START],
+                           physics.contact_duration_s(k, mu, speed_m_s, eta_sep)),
+        velocity_restitution=Measure(restitution, e),
+        kinetic_energy_ratio=Measure(energy_ratio, eta_sep),
+        peak_overlap_m=Measure(ep[L.EP_MAX_OVERLAP], physics.peak_overlap_m(k, mu, speed_m_s)),
+    )

@@ -1,0 +1,125 @@
+"""Array layouts shared by every kernel and by :mod:`granpipe.simulate`.
+
+Kernels take and return plain arrays; these integer constants name their
+columns (numba folds module-level integers into the compiled code).
+
+Dimension legend
+----------------
+N   grains, left to right, i = 0..N-1
+C   contacts, c = 0..N: c = 0 is the left wall with grain 0, c = i (1..N-1)
+    the pair (i-1, i), c = N grain N-1 with the right wall
+W   walls, w = 0 (left), 1 (right)
+P   periods of the run
+E   recorded contact episodes;  K  recorded wall-force peaks (impacts)
+S   trajectory samples
+"""
+
+# params: float64[NPARAM], scene-derived scalars [SI]
+P_MASS = 0
+P_RADIUS = 1
+P_K_GRAIN = 2
+P_K_WALL = 3
+P_ETA_SEP = 4
+P_RELOAD_SPEED = 5
+P_AMPLITUDE = 6
+P_OMEGA = 7
+P_X_LEFT0 = 8
+P_X_RIGHT0 = 9
+P_DT = 10
+P_GRAVITY = 11
+P_OVERLAP_LIMIT = 12
+P_FREQUENCY = 13
+P_DROP_RATIO = 14
+P_TRAJ_INTERVAL = 15
+P_RECORD_FROM = 16       # time [s] before which episodes, peaks, samples are not recorded
+P_CONTACT_STEPS = 17     # event integrator: steps per closed-form contact duration
+P_END_TIME = 18          # the run ends here [s] (periods / f unless integration.duration_s)
+NPARAM = 19
+
+# contact state: float64[C, NCS]
+CS_PHASE = 0             # 0 open (no overlap), 1 compression, 2 separation
+CS_START = 1             # [s]
+CS_ENTRY_SPEED = 2       # overlap rate at start [m/s]
+CS_PEAK_FORCE = 3        # [N]
+CS_PEAK_TIME = 4         # [s]
+CS_MAX_OVERLAP = 5       # [m]
+NCS = 6
+
+PHASE_OPEN = 0
+PHASE_COMPRESSION = 1
+PHASE_SEPARATION = 2
+
+# episodes: float64[E, NEP]
+EP_CONTACT = 0
+EP_START = 1
+EP_END = 2
+EP_PEAK_FORCE = 3
+EP_PEAK_TIME = 4
+EP_ENTRY_SPEED = 5       # approach speed at start [m/s], > 0
+EP_EXIT_SPEED = 6        # separation speed at end [m/s], > 0
+EP_MAX_OVERLAP = 7
+NEP = 8
+
+# wall-force peak detector state: float64[W, NPS]
+PS_TRACKING = 0          # 1 while following a rising force towards a candidate peak
+PS_CAND_FORCE = 1
+PS_CAND_TIME = 2
+PS_VALLEY = 3
+NPS = 4
+
+# peaks (impacts): float64[K, NPK]
+PK_WALL = 0
+PK_TIME = 1
+PK_FORCE = 2
+NPK = 3
+
+# per-period accumulators: float64[P, NPA]; integrals over the period
+PA_ENERGY_START = 0      # kinetic + elastic energy at the period's start [J]
+PA_KINETIC_INT = 1       # integral of kinetic energy dt [J s]
+PA_ELASTIC_INT = 2       # integral of elastic energy dt [J s]
+PA_WORK_LEFT = 3         # work done by the left wall on the chain [J]
+PA_WORK_RIGHT = 4        # work done by the right wall [J]
+PA_DISSIPATED = 5        # energy dissipated in contacts [J]
+PA_DURATION = 6          # integrated time [s] (T up to the step grid)
+NPA = 7
+
+# kernel scalar state: float64[NKS], carried between chunks
+KS_KINETIC = 0           # instantaneous values at the current step, for trapezoids
+KS_ELASTIC = 1
+KS_POWER_LEFT = 2
+KS_POWER_RIGHT = 3
+KS_DISSIPATION = 4
+KS_NEXT_SAMPLE = 5       # time of the next trajectory sample [s]
+KS_TIME = 6              # current time [s] (event integrator)
+NKS = 8
+
+# counters: int64[NCN]
+CN_EPISODES = 0
+CN_PEAKS = 1
+CN_SAMPLES = 2
+CN_STATUS = 3
+CN_FAULT_INDEX = 4       # grain or contact index of a fault
+CN_WINDOW = 5            # current trajectory window
+CN_STEP = 6              # current step (fixed-step integrators)
+CN_EVENTS = 7            # contact events / numerical steps taken (event integrator)
+NCN = 8
+
+# fault record: float64[NFT]
+FT_TIME = 0
+FT_VALUE = 1
+NFT = 2
+
+# status codes
+OK = 0
+EPISODES_FULL = 1
+IMPACTS_FULL = 2
+TRAJECTORY_FULL = 3
+OVERLAP_TOO_LARGE = 4
+ORDER_VIOLATED = 5
+NOT_FINITE = 6
+OUTSIDE_TUBE = 7
+
+
+def trajectory_columns(n_grains: int) -> int:
+    """time, x[N], v[N], left wall, right wall, left force, right force."""
+    return 2 * n_grains + 5
