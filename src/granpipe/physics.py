@@ -180,7 +180,7 @@ def check_initial_positions(scene) -> None:
             raise SceneError(
                 f"initial.positions_m[{i}] = {xi!r}: must lie in [d/2, L - d/2] = [{d / 2:g}, {length - d / 2:g}] m")
     for i in range(len(x) - 1):
-        if x[i + 1] - x[i] < d:
+        if x[i + 1] - x[i] < d * (1.0 - 1e-9):  # allow rounding of touching positions
             raise SceneError(
                 f"initial.positions_m[{i + 1}] = {x[i + 1]!r}: grains must not overlap "
                 f"(needs x[{i + 1}] - x[{i}] >= d = {d:g} m)")

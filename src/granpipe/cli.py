@@ -1,0 +1,138 @@
+"""The ``granpipe`` command: simulate a scene, or calibrate one collision.
+
+    granpipe simulate --n 5 --phi 0.5 --f 50 --gamma 20 --periods 1000 -o run.nc
+    granpipe simulate --scene scene.yaml --integrator verlet --dt 1e-8 -o run.nc
+    granpipe collide --partner wall --speed 1.0 --wall-speed 0.3 --json
+
+Options given on the command line override the scene file. Invalid input
+exits with status 2 and a message naming the parameter and its allowed range,
+before any simulation runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Sequence
+
+from granpipe import __version__
+
+
+def _overrides(args: argparse.Namespace) -> dict:
+    """Scene keys set on the command line, by section."""
+    table = {
+        "grains": {"N": args.n},
+        "tube": {"phi": args.phi},
+        "drive": {"Gamma": args.gamma, "frequency_Hz": args.f},
+        "contact": {"eta_sep": args.eta_sep},
+        "integration": {"integrator": args.integrator, "dt_s": args.dt,
+                        "contact_steps": args.contact_steps, "periods": args.periods,
+                        "transient_periods": args.transient},
+    }
+    out = {s: {k: v for k, v in keys.items() if v is not None} for s, keys in table.items()}
+    if args.trajectory:
+        out["observables"] = {"trajectory_windows": [_window(w) for w in args.trajectory]}
+    return {s: keys for s, keys in out.items() if keys}
+
+
+def _window(text: str) -> list[float]:
+    try:
+        first, last = (float(p) for p in text.split(":"))
+    except ValueError:
+        raise SystemExit(f"granpipe: error: --trajectory {text!r}: must be FIRST:LAST periods, e.g. 995:1000")
+    return [first, last]
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from granpipe.datasets import write_netcdf
+    from granpipe.scene import Scene
+    from granpipe.simulate import simulate
+
+    scene = Scene.from_yaml(args.scene) if args.scene else Scene()
+    scene = scene.replace(**_overrides(args))
+    ds = simulate(scene, progress=args.progress)
+    write_netcdf(ds, args.output)
+    print(f"wrote {args.output}: {scene.grains.N} grains, {scene.integration.periods} periods, "
+          f"{ds.attrs['wall_clock_s']:.2f} s ({scene.integration.integrator})")
+    return 0
+
+
+def _cmd_collide(args: argparse.Namespace) -> int:
+    from granpipe.collide import collide
+
+    integration = {k: v for k, v in {"integrator": args.integrator, "dt_s": args.dt,
+                                     "contact_steps": args.contact_steps}.items() if v is not None}
+    report = collide(args.partner, args.speed, args.wall_speed, integration=integration,
+                     eta_sep=args.eta_sep)
+    out = report.to_dict()
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"{args.partner} collision at {args.speed:g} m/s (wall speed {args.wall_speed:g} m/s), "
+          f"{report.integrator}, {report.wall_clock_s * 1e3:.1f} ms")
+    print(f"{'quantity':<24}{'measured':>16}{'closed form':>16}{'rel. error':>12}")
+    for name in ("duration_s", "velocity_restitution", "kinetic_energy_ratio", "peak_overlap_m"):
+        m = out[name]
+        print(f"{name:<24}{m['measured']:>16.10g}{m['closed_form']:>16.10g}{m['relative_error']:>12.2e}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="granpipe", description=__doc__.split("\n")[0])
+    parser.add_argument("--version", action="version", version=f"granpipe {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def integration_options(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--integrator", choices=("verlet", "event"), help="integrator (scene default if omitted)")
+        p.add_argument("--dt", type=float, help="fixed step of verlet [s]")
+        p.add_argument("--contact-steps", type=int, help="steps per contact duration of event")
+        p.add_argument("--eta-sep", type=float, help="energy restitution of a contact, in (0, 1]")
+
+    sim = sub.add_parser("simulate", help="simulate one scene and write a netCDF file")
+    sim.add_argument("--scene", help="scene YAML file (command-line options override it)")
+    sim.add_argument("--n", type=int, help="number of grains N")
+    sim.add_argument("--phi", type=float, help="filling fraction phi = N d / L, in (0, 1)")
+    sim.add_argument("--f", type=float, help="drive frequency [Hz]")
+    sim.add_argument("--gamma", type=float, help="dimensionless acceleration Gamma >= 0")
+    sim.add_argument("--periods", type=int, help="number of drive periods")
+    sim.add_argument("--transient", type=int, help="periods before episodes and impacts are recorded")
+    sim.add_argument("--trajectory", action="append", metavar="FIRST:LAST",
+                     help="record x, v in periods [FIRST, LAST) (repeatable)")
+    integration_options(sim)
+    sim.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                     help="progress bar on stderr (default: when stderr is a terminal)")
+    sim.add_argument("-o", "--output", required=True, help="output netCDF path")
+    sim.set_defaults(func=_cmd_simulate)
+
+    col = sub.add_parser("collide", help="one collision against its closed form")
+    col.add_argument("--partner", choices=("wall", "grain"), default="wall")
+    col.add_argument("--speed", type=float, default=1.0, help="approach speed [m/s]")
+    col.add_argument("--wall-speed", type=float, default=0.0, help="wall speed towards the grain [m/s]")
+    integration_options(col)
+    col.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    col.set_defaults(func=_cmd_collide, eta_sep=0.9)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from granpipe.scene import SceneError
+    from granpipe.simulate import SimulationError
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except SceneError as err:
+        print(f"granpipe: error: {err}", file=sys.stderr)
+        return 2
+    except SimulationError as err:
+        print(f"granpipe: error: {err}", file=sys.stderr)
+        return 1
+    except FileNotFoundError as err:
+        print(f"granpipe: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
