@@ -166,3 +166,80 @@ def open_dataset(path: str | Path) -> xr.Dataset:
     if "granpipe_version" not in ds.attrs:
         raise CorruptDatasetError(f"{path}: not written by granpipe (no granpipe_version attribute)")
     return ds
+
+
+# --- analysis (granpipe.analysis) ---------------------------------------------
+# Per-run summaries; a sweep (granpipe.analysis.aggregate) holds the same
+# variables with the dims (Gamma, phi, N, f) prepended.
+register("state", ("state",), "1", "detected state index, in time order")
+register("segment", ("segment",), "1", "change-point segment index, in time order")
+register("contact_kind", ("contact_kind",), "1", "contact kind (grain_wall or grain_grain)")
+
+_WINDOW = "over the analysis window"
+_ENERGY_WINDOW = "over the energy window"
+for _prefix, _dims, _where in (("", (), _WINDOW), ("state_", ("state",), "over the state"),
+                               ("segment_", ("segment",), "over the segment")):
+    register(f"{_prefix}n_resonant", _dims, "1", "number of grains in resonance",
+             f"{_where}" + ("" if not _prefix else "; -1 for the start-up transient")
+             + " (see granpipe.analysis.modes)")
+    register(f"{_prefix}impact_count_mode", _dims + ("wall",), "1",
+             "most frequent number of impacts per period", _where)
+    register(f"{_prefix}impact_count_regularity", _dims + ("wall",), "1",
+             "fraction of periods with the most frequent impact count", _where)
+    register(f"{_prefix}impact_phase_resultant", _dims + ("wall",), "1",
+             "resultant length of the largest-impact phases", f"{_where}; 1 locked, ~0 disordered")
+for _prefix, _dims, _where in (("", (), _WINDOW), ("state_", ("state",), "over the state")):
+    register(f"{_prefix}mode", _dims, "1", "resonant mode (NRM, PRM or CRM)",
+             f"{_where}; 'transient' for the start-up transient")
+    register(f"{_prefix}mean_impact_phase", _dims + ("wall",), "1",
+             "circular mean phase of the period's largest impact", f"{_where}; in [0, 1)")
+_energy_where = {"": _ENERGY_WINDOW, "state_": "over the state"}
+for _prefix, _dims in (("", ()), ("state_", ("state",))):
+    _w = _energy_where[_prefix]
+    register(f"{_prefix}mean_kinetic_energy", _dims, "J", "time-averaged kinetic energy", _w)
+    register(f"{_prefix}mean_elastic_energy", _dims, "J", "time-averaged elastic energy", _w)
+    register(f"{_prefix}E_t", _dims, "J", "time-averaged chain energy (kinetic plus elastic)", _w)
+    register(f"{_prefix}E_t_over_N2", _dims, "J", "E_t / N^2", _w)
+    register(f"{_prefix}master_energy", _dims, "J", "master-equation energy n m v_g^2 / 2 at the measured n",
+             f"{_w}; NaN for the transient")
+    register(f"{_prefix}E_t_over_nE1", _dims, "1", "E_t / (n E_1), E_1 the master-equation energy for n = 1",
+             f"{_w}; NaN for n = 0")
+register("mode_index", (), "1", "resonant mode index", "0 NRM, 1 PRM, 2 CRM")
+register("mean_impact_count", ("wall",), "1", "mean number of impacts per period", _WINDOW)
+register("impact_phase_lag", ("wall",), "1", "mean impact phase after the wall's outermost position",
+         "in [-0.5, 0.5); the outermost positions are at phase 3/4 (left) and 1/4 (right)")
+register("phase_locked", ("wall",), "1", "impacts at the wall lock to the drive",
+         "see granpipe.analysis.modes for the test")
+register("master_energy_n1", (), "J", "E_1, the master-equation energy for n = 1")
+register("transient_end_period", (), "1", "first period after the detected start-up transient")
+register("n_states", (), "1", "number of detected states, the transient included")
+register("n_switches", (), "1", "number of switches between steady states")
+register("window_spans_switch", (), "1", "the analysis window overlaps more than one state")
+register("energy_window_spans_switch", (), "1", "the energy window overlaps more than one state")
+register("window_final_state", (), "1", "state holding the last period of the analysis window")
+register("final_state_n_resonant", (), "1", "n of the state the analysis window ended in")
+register("final_state_mode", (), "1", "mode of the state the analysis window ended in")
+register("state_start", ("state",), "1", "first period of the state")
+register("state_end", ("state",), "1", "period after the state's last")
+register("state_is_transient", ("state",), "1", "the state is the start-up transient")
+register("segment_start", ("segment",), "1", "first period of the segment")
+register("segment_end", ("segment",), "1", "period after the segment's last")
+register("segment_state", ("segment",), "1", "state the segment belongs to")
+register("contact_episodes", ("contact_kind",), "1", "contact episodes with a positive entry speed",
+         "starting in the analysis window")
+register("contact_entry_speed", ("contact_kind",), "m s-1", "median entry speed of the contacts")
+register("contact_duration_T", ("contact_kind",), "1", "median measured contact duration in periods T")
+register("contact_duration_theory_T", ("contact_kind",), "1",
+         "median closed-form contact duration with eta_sep, in periods T",
+         "tau_el (1 + eta_sep^(-1/2)) / 2 at each episode's entry speed")
+register("contact_duration_elastic_T", ("contact_kind",), "1",
+         "median elastic Hertz duration tau_gw or tau_gg in periods T", "at each episode's entry speed")
+register("contact_duration_ratio", ("contact_kind",), "1", "median of measured over closed-form duration")
+for _name, _long in (("phase_fit_intercept", "intercept of the collision phase against Gamma"),
+                     ("phase_fit_slope", "slope of the collision phase against Gamma"),
+                     ("phase_fit_intercept_stderr", "standard error of the phase-fit intercept"),
+                     ("phase_fit_slope_stderr", "standard error of the phase-fit slope"),
+                     ("phase_fit_points", "sweep points in the phase fit"),
+                     ("phase_fit_Gamma_min", "smallest Gamma in the phase fit"),
+                     ("phase_fit_Gamma_max", "largest Gamma in the phase fit")):
+    register(_name, ("phi", "N", "f", "wall"), "1", _long)

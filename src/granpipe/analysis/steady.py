@@ -1,0 +1,151 @@
+"""Steady state and state switches from the per-period series of a run.
+
+Two well-kept methods, each where it fits:
+
+* **Switches** between stationary regimes: PELT change-point detection
+  (Killick, Fearnhead and Eckley 2012; ``ruptures.KernelCPD`` with the
+  linear kernel, whose cost is the least-squares one) on per-period features
+  that are O(1) and jump by about one at a switch: chain energy over E_1 (the master-equation energy of one
+  resonant grain), the impact count per wall, and cos / sin of 2 pi times the
+  largest-impact phase per wall (0, 0 in a period without an impact). Locking
+  moves the cos / sin means from about 0 to the unit circle; n jumping by one
+  moves a count and the energy by about one.
+  Penalty: ``penalty_scale * log(P) * sum_f max(s_f^2, NOISE_FLOOR^2)`` with
+  s_f the noise of feature f, estimated from first differences by the median
+  absolute deviation (robust to the switches themselves): a BIC-like penalty
+  in the units of the noise, so disordered runs are not cut into pieces and
+  quiet locked runs are not cut at their jitter.
+* **Transient**: MSER (White 1997, the marginal standard error rule) on the
+  chain energy of the first regime: the truncation d <= half its length that
+  minimises the standard error of the mean of what is left. The run starts
+  from rest, so the energy of its first regime climbs before it settles.
+
+Periods before ``integration.transient_periods`` (impacts unrecorded) are part
+of the transient by the scene's own declaration. The transient ends when the
+energy settles; a chain that settles before it locks shows the unlocked
+stretch as a state of its own (an NRM state followed by the locked one), since
+that is a state the chain was in.
+
+Outputs: :class:`Segments` (half-open period ranges), turned into dataset
+variables by :mod:`granpipe.analysis.summary`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import ruptures
+import xarray as xr
+
+PENALTY_SCALE = 3.0
+"""Multiplies the BIC-like penalty; larger finds fewer switches."""
+
+MIN_SEGMENT_PERIODS = 10
+"""Shortest regime PELT may report [periods]: a state must outlast a few
+periods of noise to be a state."""
+
+NOISE_FLOOR = 0.2
+"""Smallest noise [feature units] the penalty assumes: locked runs have almost
+no jitter, and a penalty near zero would cut them at every wobble."""
+
+
+@dataclass(frozen=True)
+class Segments:
+    """Half-open period ranges [start, end) covering the analysed run.
+
+    ``bounds`` are the segment edges in periods, first = 0, last = run length;
+    segment 0 is the transient when ``transient_end > 0`` (and then
+    ``bounds[1] == transient_end``).
+    """
+
+    bounds: np.ndarray
+    transient_end: int
+
+    @property
+    def starts(self) -> np.ndarray:
+        return self.bounds[:-1]
+
+    @property
+    def ends(self) -> np.ndarray:
+        return self.bounds[1:]
+
+
+def first_recorded_period(ds: xr.Dataset) -> int:
+    """First period whose impacts were recorded (impact_count >= 0)."""
+    recorded = np.flatnonzero((ds["impact_count"].values >= 0).all(axis=1))
+    if recorded.size == 0:
+        raise ValueError("the run recorded no impacts (all impact_count < 0)")
+    return int(recorded[0])
+
+
+def chain_energy_J(ds: xr.Dataset) -> np.ndarray:
+    """Period-averaged kinetic plus elastic energy (period,) [J]."""
+    return ds["kinetic_energy"].values + ds["elastic_energy"].values
+
+
+def period_features(ds: xr.Dataset, energy_scale_J: float) -> np.ndarray:
+    """Feature matrix (period, 5): energy / energy_scale_J, impact count per
+    wall, cos and sin of 2 pi times the largest-impact phase per wall."""
+    angle = 2.0 * np.pi * ds["largest_impact_phase"].values
+    cos = np.nan_to_num(np.cos(angle))
+    sin = np.nan_to_num(np.sin(angle))
+    counts = ds["impact_count"].values.astype(float)
+    return np.column_stack([chain_energy_J(ds) / energy_scale_J, counts, cos, sin])
+
+
+def noise_scale(features: np.ndarray) -> np.ndarray:
+    """Per-feature noise from first differences: MAD / (0.6745 sqrt 2), the
+    standard deviation of Gaussian noise, untouched by a few jumps."""
+    diffs = np.diff(features, axis=0)
+    mad = np.median(np.abs(diffs - np.median(diffs, axis=0)), axis=0)
+    return mad / (0.6745 * np.sqrt(2.0))
+
+
+def change_points(features: np.ndarray, penalty_scale: float = PENALTY_SCALE,
+                  min_size: int = MIN_SEGMENT_PERIODS) -> np.ndarray:
+    """Interior change points (indices into ``features``, sorted) by PELT."""
+    n = features.shape[0]
+    if n < 2 * min_size:
+        return np.array([], dtype=np.int64)
+    noise2 = np.maximum(noise_scale(features), NOISE_FLOOR) ** 2
+    penalty = penalty_scale * np.log(n) * noise2.sum()
+    # KernelCPD with the linear kernel is PELT with the l2 cost, in C: 1000 periods
+    # take milliseconds where ruptures.Pelt(model="l2") takes ten seconds
+    algo = ruptures.KernelCPD(kernel="linear", min_size=min_size).fit(features)
+    return np.asarray(algo.predict(pen=penalty)[:-1], dtype=np.int64)
+
+
+def mser_truncation(y: np.ndarray) -> int:
+    """MSER truncation point d in [0, len(y) // 2]: argmin over d of
+    var(y[d:]) / (len(y) - d)."""
+    y = np.asarray(y, dtype=float)
+    n = y.size
+    if n < 4:
+        return 0
+    candidates = np.arange(n // 2 + 1)
+    tail = y[::-1]
+    count = np.arange(1, n + 1)
+    mean = np.cumsum(tail) / count
+    mean_sq = np.cumsum(tail**2) / count
+    var = (mean_sq - mean**2)[::-1]          # var(y[d:]) for d = 0..n-1
+    stderr2 = var[candidates] / (n - candidates)
+    return int(candidates[np.argmin(stderr2)])
+
+
+def detect_segments(ds: xr.Dataset, energy_scale_J: float, penalty_scale: float = PENALTY_SCALE,
+                    min_size: int = MIN_SEGMENT_PERIODS) -> Segments:
+    """Transient end and regime switches of a run (see the module docstring)."""
+    periods = ds.sizes["period"]
+    first = first_recorded_period(ds)
+    features = period_features(ds, energy_scale_J)[first:]
+    finite = np.isfinite(features).all(axis=1)
+    # a run ended by duration_s inside its last period has a NaN energy there
+    last = first + int(np.flatnonzero(finite)[-1]) + 1
+    cuts = first + change_points(features[: last - first], penalty_scale, min_size)
+    first_regime_end = int(cuts[0]) if cuts.size else last
+    energy = chain_energy_J(ds)[first:first_regime_end]
+    transient_end = first + mser_truncation(energy)
+    interior = [int(c) for c in cuts if c > transient_end]
+    edges = [0] + ([transient_end] if transient_end > 0 else []) + interior + [periods]
+    return Segments(bounds=np.array(edges, dtype=np.int64), transient_end=transient_end)

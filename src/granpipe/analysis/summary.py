@@ -1,0 +1,213 @@
+"""Per-run summary: window statistics, detected states and segments, mode,
+collision phase, energy and contact durations in one Dataset.
+
+Outputs of :func:`summarize_run` (walls left, right; periods are indices,
+ranges half-open [start, end)):
+
+=================================  ===============  =====  ===========================================
+name                               dims             units  meaning
+=================================  ===============  =====  ===========================================
+n_resonant                         ()               1      grains in resonance over the window (0..N)
+mode / mode_index                  ()               -/1    'NRM' / 'PRM' / 'CRM' and its index 0 / 1 / 2
+impact_count_mode                  (wall)           1      most frequent impacts per period
+impact_count_regularity            (wall)           1      fraction of periods with that count
+mean_impact_count                  (wall)           1      mean impacts per period
+mean_impact_phase                  (wall)           1      circular mean phase of the largest impact
+impact_phase_resultant             (wall)           1      resultant length of those phases
+impact_phase_lag                   (wall)           1      mean phase minus the wall's extreme phase
+phase_locked                       (wall)           1      the wall passes the locking test
+mean_kinetic_energy, ..._elastic_  ()               J      over the energy window
+E_t, E_t_over_N2                   ()               J      over the energy window
+master_energy, master_energy_n1    ()               J      master equation at n_resonant and at n = 1
+E_t_over_nE1                       ()               1      E_t / (n_resonant E_1), NaN for n = 0
+transient_end_period               ()               1      first period after the detected transient
+n_states, n_switches               ()               1      states detected; switches between steady ones
+window_spans_switch                ()               1      the window overlaps more than one state
+energy_window_spans_switch         ()               1      the energy window overlaps more than one state
+window_final_state                 ()               1      state holding the window's last period
+final_state_n_resonant / _mode     ()               1/-    n and mode of that state
+state_start, state_end             (state)          1      period range of each state
+state_is_transient                 (state)          1      the state is the start-up transient
+state_n_resonant, state_mode       (state)          1/-    n and mode (-1 / 'transient' for the transient)
+state_impact_count_mode, ...       (state, wall)    1      the mode diagnostics over the state
+state_mean_impact_phase            (state, wall)    1      circular mean phase over the state
+state_impact_phase_resultant       (state, wall)    1      resultant length over the state
+state_E_t, state_E_t_over_N2, ...  (state)          J      energies over the state
+segment_start, segment_end         (segment)        1      change-point segments (PELT, MSER)
+segment_state                      (segment)        1      state each segment belongs to
+segment_n_resonant, segment_*      (segment[,wall]) 1      each segment's classification and evidence
+contact_*                          (contact_kind)   -      durations per kind (see analysis.impacts)
+=================================  ===============  =====  ===========================================
+
+Consecutive segments with the same n form one state: PELT may also cut where
+only the energy or the phase drifts, and those cuts stay visible as segments.
+The mode rule and its thresholds are in :mod:`granpipe.analysis.modes`, the
+detection methods in :mod:`granpipe.analysis.steady`.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import xarray as xr
+
+from granpipe.analysis import energy, impacts, modes, phase, steady
+from granpipe.datasets import make_dataset
+from granpipe.scene import Scene
+
+TRANSIENT_MODE = "transient"
+
+
+def scene_of(ds: xr.Dataset) -> Scene:
+    """The scene a run was made from, as stored in its attributes."""
+    return Scene.from_dict(json.loads(ds.attrs["scene"]))
+
+
+def check_window(ds: xr.Dataset, window, name: str, first_allowed: int = 0) -> tuple[int, int]:
+    """A window as (start, end) periods, refused unless
+    first_allowed <= start < end <= the run's length in periods."""
+    periods = ds.sizes["period"]
+    start, end = (int(w) for w in window)
+    if not 0 <= start < end <= periods:
+        raise ValueError(f"{name} = {tuple(window)!r}: needs 0 <= start < end <= {periods}, "
+                         f"the run's length in periods")
+    if start < first_allowed:
+        raise ValueError(f"{name} = {tuple(window)!r}: starts before period {first_allowed}, the first "
+                         f"with recorded impacts (integration.transient_periods)")
+    return start, end
+
+
+def _classify_range(ds: xr.Dataset, start: int, end: int, n_grains: int) -> modes.Classification | None:
+    """Classification over the recorded periods of [start, end), None if there are none."""
+    counts = ds["impact_count"].values[start:end]
+    phases = ds["largest_impact_phase"].values[start:end]
+    recorded = (counts >= 0).all(axis=1)
+    if not recorded.any():
+        return None
+    return modes.classify(counts[recorded], phases[recorded], n_grains)
+
+
+def _wall_diagnostics(c: modes.Classification | None) -> dict[str, np.ndarray]:
+    if c is None:
+        nan = np.full(2, np.nan)
+        return {"count_mode": nan, "count_regularity": nan, "mean_phase": nan, "resultant": nan}
+    return {"count_mode": c.count_mode, "count_regularity": c.count_regularity,
+            "mean_phase": c.mean_phase, "resultant": c.resultant}
+
+
+def _states(segments: steady.Segments, labels: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """State index of each segment and the state edges: a new state starts
+    where the segment's n differs from the previous one's."""
+    state_of = np.zeros(len(labels), dtype=np.int64)
+    for i in range(1, len(labels)):
+        state_of[i] = state_of[i - 1] + (labels[i] != labels[i - 1])
+    edges = [int(segments.starts[0])] + [int(segments.starts[i]) for i in range(1, len(labels))
+                                         if state_of[i] != state_of[i - 1]] + [int(segments.ends[-1])]
+    return state_of, np.array(edges, dtype=np.int64)
+
+
+def _state_containing(edges: np.ndarray, period: int) -> int:
+    return int(np.searchsorted(edges, period, side="right") - 1)
+
+
+def _states_overlapping(edges: np.ndarray, start: int, end: int) -> int:
+    return _state_containing(edges, end - 1) - _state_containing(edges, start) + 1
+
+
+def summarize_run(ds: xr.Dataset, window=(500, 1000), energy_window=(900, 1000),
+                  penalty_scale: float = steady.PENALTY_SCALE,
+                  min_segment_periods: int = steady.MIN_SEGMENT_PERIODS) -> xr.Dataset:
+    """Summarise one run (a Dataset from :func:`granpipe.simulate.simulate`).
+
+    ``window`` (mode, impacts, phase, contact durations) and ``energy_window``
+    (energies) are [start, end) periods; a window outside the run raises
+    ValueError naming the parameter and the run's length, and ``window`` must
+    also lie where impacts were recorded. Outputs in the module table;
+    attributes Gamma, phi, N, f and scene are copied from the run.
+    """
+    scene = scene_of(ds)
+    n_grains = scene.grains.N
+    first = steady.first_recorded_period(ds)
+    w0, w1 = check_window(ds, window, "window", first_allowed=first)
+    e0, e1 = check_window(ds, energy_window, "energy_window")
+    e_1 = energy.master_energy_J(scene, 1)
+    segments = steady.detect_segments(ds, e_1, penalty_scale, min_segment_periods)
+
+    transient = [bool(s == 0 and segments.transient_end > 0) for s in range(len(segments.starts))]
+    seg_class = [_classify_range(ds, int(a), int(b), n_grains) for a, b in zip(segments.starts, segments.ends)]
+    seg_n = [-1 if t else c.n_resonant for t, c in zip(transient, seg_class)]
+    state_of, state_edges = _states(segments, seg_n)
+    n_states = len(state_edges) - 1
+    first_seg_of_state = [int(np.flatnonzero(state_of == s)[0]) for s in range(n_states)]
+    state_n = np.array([seg_n[i] for i in first_seg_of_state], dtype=np.int64)
+    state_transient = np.array([transient[i] for i in first_seg_of_state])
+    state_mode = np.array([TRANSIENT_MODE if t else modes.mode_name(n, n_grains)
+                           for t, n in zip(state_transient, state_n)])
+
+    data: dict[str, np.ndarray] = {}
+    win = modes.classify(ds["impact_count"].values[w0:w1], ds["largest_impact_phase"].values[w0:w1], n_grains)
+    data.update(
+        n_resonant=win.n_resonant, mode=win.mode, mode_index=win.mode_index,
+        impact_count_mode=win.count_mode, impact_count_regularity=win.count_regularity,
+        mean_impact_count=win.mean_count, mean_impact_phase=win.mean_phase,
+        impact_phase_resultant=win.resultant,
+        impact_phase_lag=np.array([phase.phase_lag(p, w) for p, w in zip(win.mean_phase, phase.WALLS)]),
+        phase_locked=win.locked,
+    )
+    data.update(energy.energy_stats(ds, scene, e0, e1, win.n_resonant))
+    final_state = _state_containing(state_edges, w1 - 1)
+    data.update(
+        transient_end_period=segments.transient_end, n_states=n_states,
+        n_switches=int((~state_transient).sum()) - 1,
+        window_spans_switch=_states_overlapping(state_edges, w0, w1) > 1,
+        energy_window_spans_switch=_states_overlapping(state_edges, e0, e1) > 1,
+        window_final_state=final_state, final_state_n_resonant=state_n[final_state],
+        final_state_mode=state_mode[final_state],
+    )
+
+    state_diag = [_wall_diagnostics(_classify_range(ds, int(a), int(b), n_grains))
+                  for a, b in zip(state_edges[:-1], state_edges[1:])]
+    state_energy = [energy.energy_stats(ds, scene, int(a), int(b), max(int(n), 0))
+                    for a, b, n in zip(state_edges[:-1], state_edges[1:], state_n)]
+    data.update(
+        state_start=state_edges[:-1], state_end=state_edges[1:], state_is_transient=state_transient,
+        state_n_resonant=state_n, state_mode=state_mode,
+        state_impact_count_mode=np.array([d["count_mode"] for d in state_diag]),
+        state_impact_count_regularity=np.array([d["count_regularity"] for d in state_diag]),
+        state_mean_impact_phase=np.array([d["mean_phase"] for d in state_diag]),
+        state_impact_phase_resultant=np.array([d["resultant"] for d in state_diag]),
+    )
+    for name in ("mean_kinetic_energy", "mean_elastic_energy", "E_t", "E_t_over_N2",
+                 "master_energy", "E_t_over_nE1"):
+        values = np.array([s[name] for s in state_energy])
+        if name in ("master_energy", "E_t_over_nE1"):
+            values = np.where(state_transient, np.nan, values)  # the transient has no n
+        data[f"state_{name}"] = values
+
+    seg_diag = [_wall_diagnostics(c) for c in seg_class]
+    data.update(
+        segment_start=segments.starts, segment_end=segments.ends, segment_state=state_of,
+        segment_n_resonant=np.array(seg_n, dtype=np.int64),
+        segment_impact_count_mode=np.array([d["count_mode"] for d in seg_diag]),
+        segment_impact_count_regularity=np.array([d["count_regularity"] for d in seg_diag]),
+        segment_impact_phase_resultant=np.array([d["resultant"] for d in seg_diag]),
+    )
+    data.update(impacts.duration_table(ds, scene, w0, w1))
+
+    coords = {"wall": np.array(phase.WALLS), "state": np.arange(n_states),
+              "segment": np.arange(len(segments.starts)), "contact_kind": np.array(impacts.CONTACT_KINDS)}
+    attrs = {
+        "title": "granpipe run summary",
+        "Gamma": ds.attrs["Gamma"], "phi": ds.attrs["phi"], "N": ds.attrs["N"], "f": ds.attrs["f"],
+        "scene": ds.attrs["scene"],
+        "analysis_window": [w0, w1], "energy_window": [e0, e1],
+        "lock_min_resultant": modes.LOCK_MIN_RESULTANT,
+        "lock_min_count_regularity": modes.LOCK_MIN_COUNT_REGULARITY,
+        "changepoint_method": "ruptures PELT, l2 cost, penalty_scale * log(P) * sum of feature noise^2",
+        "changepoint_penalty_scale": penalty_scale,
+        "changepoint_min_segment_periods": min_segment_periods,
+        "transient_method": "MSER on the chain energy of the first regime",
+        "wall_extreme_phase": json.dumps(phase.WALL_EXTREME_PHASE),
+    }
+    return make_dataset(data, coords, attrs)

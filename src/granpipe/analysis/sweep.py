@@ -1,0 +1,67 @@
+"""Sweep aggregation: per-run summaries stacked on the coordinates Gamma, phi, N, f.
+
+:func:`aggregate` keeps every summary variable that has no ``state`` or
+``segment`` dimension (those differ in length from run to run) and prepends
+the dimensions (Gamma, phi, N, f) to the registered ones. A combination no
+summary supplies is NaN, never zero: integer and boolean variables become
+floating point for that, and string variables (``mode``, ``final_state_mode``)
+are the empty string there. CF attributes come from the registry, as for any
+granpipe dataset.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from granpipe import __version__
+from granpipe.datasets import cf_attrs
+
+SWEEP_DIMS = ("Gamma", "phi", "N", "f")
+
+
+def _point(summary: xr.Dataset) -> tuple[float, float, int, float]:
+    a = summary.attrs
+    return float(a["Gamma"]), float(a["phi"]), int(a["N"]), float(a["f"])
+
+
+def _per_run_variables(summary: xr.Dataset) -> list[str]:
+    return [name for name, var in summary.data_vars.items()
+            if not {"state", "segment"} & set(var.dims)]
+
+
+def aggregate(summaries: list[xr.Dataset]) -> xr.Dataset:
+    """One dataset indexed by Gamma, phi, N, f from summaries of
+    :func:`granpipe.analysis.summarize_run`; two summaries at the same point
+    raise ValueError."""
+    if not summaries:
+        raise ValueError("aggregate needs at least one summary")
+    points = [_point(s) for s in summaries]
+    if len(set(points)) != len(points):
+        seen = sorted(p for p in set(points) if points.count(p) > 1)
+        raise ValueError(f"several summaries share the sweep point (Gamma, phi, N, f) = {seen[0]}")
+    axes = {dim: np.unique([p[i] for p in points]) for i, dim in enumerate(SWEEP_DIMS)}
+    index = [tuple(int(np.searchsorted(axes[dim], p[i])) for i, dim in enumerate(SWEEP_DIMS)) for p in points]
+    grid = tuple(len(axes[dim]) for dim in SWEEP_DIMS)
+    template = summaries[0]
+    data_vars = {}
+    for name in _per_run_variables(template):
+        var = template[name]
+        is_text = var.dtype.kind in "US"
+        values = np.full(grid + var.shape, "" if is_text else np.nan,
+                         dtype=object if is_text else float)
+        for summary, at in zip(summaries, index):
+            values[at] = summary[name].values
+        if is_text:
+            values = values.astype(str)
+        data_vars[name] = xr.Variable(SWEEP_DIMS + var.dims, values, attrs=cf_attrs(name))
+    coords = {dim: xr.Variable((dim,), axes[dim], attrs=cf_attrs(dim)) for dim in SWEEP_DIMS}
+    for name in ("wall", "contact_kind"):
+        coords[name] = xr.Variable((name,), template[name].values, attrs=cf_attrs(name))
+    return xr.Dataset(data_vars, coords=coords, attrs={
+        "Conventions": "CF-1.10", "granpipe_version": __version__,
+        "title": "granpipe sweep summary",
+        "scenes": "[" + ",".join(s.attrs["scene"] for s in summaries) + "]",
+        "analysis_window": list(template.attrs["analysis_window"]),
+        "energy_window": list(template.attrs["energy_window"]),
+    })

@@ -1,0 +1,55 @@
+"""The analysis on short simulated runs at clearly separated Gamma (N = 3).
+
+Gamma = 35 locks into the complete-resonance mode within about 20 periods;
+Gamma = 5 stays disordered. 40 periods at dt = 4e-8 s keep both runs cheap.
+"""
+
+import numpy as np
+import pytest
+
+from granpipe.analysis import aggregate, summarize_run
+from granpipe.scene import Scene
+from granpipe.simulate import simulate
+
+WINDOW = (20, 40)
+ENERGY_WINDOW = (30, 40)
+
+
+def run(Gamma):
+    return simulate(Scene.from_dict({"grains": {"N": 3}, "drive": {"Gamma": Gamma},
+                                     "integration": {"periods": 40, "dt_s": 4e-8}}), progress=False)
+
+
+@pytest.fixture(scope="module")
+def summaries():
+    return {G: summarize_run(run(G), window=WINDOW, energy_window=ENERGY_WINDOW) for G in (5.0, 35.0)}
+
+
+def test_high_gamma_is_complete_resonance_locked_after_the_walls_extremes(summaries):
+    s = summaries[35.0]
+    assert s["mode"].item() == "CRM" and s["n_resonant"].item() == 3
+    assert s["impact_count_mode"].values.tolist() == [3, 3]
+    assert (s["impact_phase_resultant"].values > 0.98).all()
+    lag = s["impact_phase_lag"].values
+    assert ((lag > 0.0) & (lag < 0.1)).all()   # later than the extreme, by little (SPEC section 3)
+    assert s["E_t_over_nE1"].item() == pytest.approx(1.0, abs=0.15)
+    assert s["final_state_mode"].item() == "CRM" and not s["window_spans_switch"].item()
+
+
+def test_low_gamma_is_non_resonant(summaries):
+    s = summaries[5.0]
+    assert s["mode"].item() == "NRM" and s["n_resonant"].item() == 0
+    assert (s["impact_phase_resultant"].values < 0.6).all()
+    assert s["E_t"].item() < 0.2 * summaries[35.0]["E_t"].item()
+
+
+def test_contact_durations_follow_hertz_at_the_measured_speeds(summaries):
+    for s in summaries.values():
+        assert (s["contact_episodes"].values > 10).all()
+        np.testing.assert_allclose(s["contact_duration_ratio"].values, 1.0, atol=0.03)
+        assert (s["contact_duration_T"].values < 1e-2).all()   # collisions last ~1e-3 T
+
+
+def test_simulated_sweep_aggregates(summaries):
+    sweep = aggregate(list(summaries.values()))
+    assert sweep["n_resonant"].squeeze().values.tolist() == [0.0, 3.0]
