@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
+import threading
 from typing import Sequence
 
 from granpipe import __version__
@@ -37,11 +39,25 @@ def _overrides(args: argparse.Namespace) -> dict:
 
 
 def _window(text: str) -> list[float]:
+    from granpipe.scene import SceneError
+
     try:
         first, last = (float(p) for p in text.split(":"))
     except ValueError:
-        raise SystemExit(f"granpipe: error: --trajectory {text!r}: must be FIRST:LAST periods, e.g. 995:1000")
+        raise SceneError(f"--trajectory = {text!r}: must be FIRST:LAST periods, e.g. 995:1000") from None
     return [first, last]
+
+
+def _scalar(text: str) -> int | float | str:
+    """A number as written (int if integral), else the text: the scene, not
+    argparse, judges every value, so that each error names the scene
+    parameter and its allowed range (tests/test_bad_input.py)."""
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
@@ -84,19 +100,19 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     def integration_options(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--integrator", choices=("verlet", "event"), help="integrator (scene default if omitted)")
-        p.add_argument("--dt", type=float, help="fixed step of verlet [s]")
-        p.add_argument("--contact-steps", type=int, help="steps per contact duration of event")
-        p.add_argument("--eta-sep", type=float, help="energy restitution of a contact, in (0, 1]")
+        p.add_argument("--integrator", help="verlet or event (scene default if omitted)")
+        p.add_argument("--dt", type=_scalar, help="fixed step of verlet [s]")
+        p.add_argument("--contact-steps", type=_scalar, help="steps per contact duration of event")
+        p.add_argument("--eta-sep", type=_scalar, help="energy restitution of a contact, in (0, 1]")
 
     sim = sub.add_parser("simulate", help="simulate one scene and write a netCDF file")
     sim.add_argument("--scene", help="scene YAML file (command-line options override it)")
-    sim.add_argument("--n", type=int, help="number of grains N")
-    sim.add_argument("--phi", type=float, help="filling fraction phi = N d / L, in (0, 1)")
-    sim.add_argument("--f", type=float, help="drive frequency [Hz]")
-    sim.add_argument("--gamma", type=float, help="dimensionless acceleration Gamma >= 0")
-    sim.add_argument("--periods", type=int, help="number of drive periods")
-    sim.add_argument("--transient", type=int, help="periods before episodes and impacts are recorded")
+    sim.add_argument("--n", type=_scalar, help="number of grains N")
+    sim.add_argument("--phi", type=_scalar, help="filling fraction phi = N d / L, in (0, 1)")
+    sim.add_argument("--f", type=_scalar, help="drive frequency [Hz]")
+    sim.add_argument("--gamma", type=_scalar, help="dimensionless acceleration Gamma >= 0")
+    sim.add_argument("--periods", type=_scalar, help="number of drive periods")
+    sim.add_argument("--transient", type=_scalar, help="periods before episodes and impacts are recorded")
     sim.add_argument("--trajectory", action="append", metavar="FIRST:LAST",
                      help="record x, v in periods [FIRST, LAST) (repeatable)")
     integration_options(sim)
@@ -115,14 +131,40 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _Interrupted(BaseException):
+    """SIGINT or SIGTERM: unwinds like KeyboardInterrupt, so that every
+    ``finally`` and ``except BaseException`` on the way (the temporary file of
+    :func:`granpipe.datasets.write_netcdf`) cleans up before the exit."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _raise_interrupted(signum, frame) -> None:
+    raise _Interrupted(signum)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     from granpipe.scene import SceneError
     from granpipe.simulate import SimulationError
 
     parser = build_parser()
     args = parser.parse_args(argv)
+    # SIGTERM's default action kills at once, leaving a half-written temporary
+    # file (tests/test_nothing_lost.py); turn it, and SIGINT, into an exception.
+    # Handlers can only be set from the main thread; main() called elsewhere
+    # keeps the caller's.
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, _raise_interrupted)
     try:
         return args.func(args)
+    except _Interrupted as exc:
+        name = signal.Signals(exc.signum).name
+        print(f"granpipe: interrupted by {name}; no output written", file=sys.stderr)
+        return 128 + exc.signum
     except SceneError as err:
         print(f"granpipe: error: {err}", file=sys.stderr)
         return 2
@@ -132,6 +174,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except FileNotFoundError as err:
         print(f"granpipe: error: {err}", file=sys.stderr)
         return 2
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 if __name__ == "__main__":

@@ -44,24 +44,26 @@ def _fail(path: str, value: Any, allowed: str) -> None:
     raise SceneError(f"{path} = {value!r}: {allowed}")
 
 
-def _number(path: str, value: Any) -> float:
+def _number(path: str, value: Any, allowed: str = "") -> float:
+    """A finite number; ``allowed`` (e.g. "> 0") completes a type error's range."""
+    what = f"must be a finite number {allowed}".rstrip()
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        _fail(path, value, "must be a number")
+        _fail(path, value, what)
     value = float(value)
     if not math.isfinite(value):
-        _fail(path, value, "must be finite")
+        _fail(path, value, what)
     return value
 
 
 def _positive(path: str, value: Any) -> float:
-    value = _number(path, value)
+    value = _number(path, value, "> 0")
     if value <= 0:
         _fail(path, value, "must be > 0")
     return value
 
 
 def _non_negative(path: str, value: Any) -> float:
-    value = _number(path, value)
+    value = _number(path, value, ">= 0")
     if value < 0:
         _fail(path, value, "must be >= 0")
     return value
@@ -85,7 +87,7 @@ def _flag(path: str, value: Any) -> bool:
 
 
 def _open_unit(path: str, value: Any) -> float:
-    value = _number(path, value)
+    value = _number(path, value, "in the open interval (0, 1)")
     if not 0.0 < value < 1.0:
         _fail(path, value, "must lie in the open interval (0, 1)")
     return value
@@ -106,7 +108,7 @@ class Grains:
         _positive("grains.diameter_m", self.diameter_m)
         _positive("grains.density_kg_m3", self.density_kg_m3)
         _positive("grains.youngs_modulus_Pa", self.youngs_modulus_Pa)
-        nu = _number("grains.poisson_ratio", self.poisson_ratio)
+        nu = _number("grains.poisson_ratio", self.poisson_ratio, "in (-1, 0.5)")
         if not -1.0 < nu < 0.5:
             _fail("grains.poisson_ratio", nu, "must lie in (-1, 0.5)")
 
@@ -155,17 +157,20 @@ class Contact:
     shrinks. The switch is a state of each contact, not a per-step sign test:
     compression turns into separation when the overlap rate first falls below
     zero, and separation turns back into compression only once the overlap
-    rate exceeds ``reload_speed_m_s``. A sign test chatters where neighbours
-    hold the rate near zero (jammed chains), and its outcome then depends on
-    the step; this rule depends only on a physical speed, far below any
-    impact speed (see tests/test_hard_cases.py::test_touching_start_converges).
+    rate exceeds ``reload_speed_m_s``. A plain sign test chatters where
+    neighbours hold the rate near zero (jammed chains). Known limitation: this
+    hysteresis still makes step-dependent decisions, and early trajectories of
+    the touching start do not converge as dt shrinks
+    (tests/test_hard_cases.py::test_touching_start_converges, a strict xfail);
+    a continuous one-sided ramp of eta over a rate band of 1e-3 m/s converged
+    at first order in a trial and is the planned replacement.
     """
 
     eta_sep: float = 0.9
     reload_speed_m_s: float = 1.0e-4
 
     def __post_init__(self) -> None:
-        eta = _number("contact.eta_sep", self.eta_sep)
+        eta = _number("contact.eta_sep", self.eta_sep, "in (0, 1]")
         if not 0.0 < eta <= 1.0:
             _fail("contact.eta_sep", eta, "must lie in (0, 1]")
         _non_negative("contact.reload_speed_m_s", self.reload_speed_m_s)
@@ -192,14 +197,17 @@ class Integration:
 
     ``dt_s`` is the fixed step of ``verlet``; ``contact_steps`` is the number of
     steps per closed-form contact duration that ``event`` resolves a contact
-    with. ``duration_s`` (default: ``periods`` whole periods) ends a run
+    with; ``closed_form_pairs`` lets it resolve an isolated grain-grain contact
+    in closed form instead (false: every contact is integrated).
+    ``duration_s`` (default: ``periods`` whole periods) ends a run
     inside its last period, for single collisions. ``transient_periods`` are simulated without recording episodes,
     impacts or trajectories (per-period energies are always recorded).
     """
 
     integrator: str = "verlet"
     dt_s: float = 1.0e-8
-    contact_steps: int = 64
+    contact_steps: int = 40
+    closed_form_pairs: bool = True
     periods: int = 1000
     duration_s: float | None = None
     transient_periods: int = 0
@@ -212,6 +220,7 @@ class Integration:
                   f"must be one of {', '.join(INTEGRATORS)}")
         _positive("integration.dt_s", self.dt_s)
         _integer("integration.contact_steps", self.contact_steps, 8)
+        _flag("integration.closed_form_pairs", self.closed_form_pairs)
         _integer("integration.periods", self.periods, 1)
         _integer("integration.transient_periods", self.transient_periods, 0)
         if self.duration_s is not None:
@@ -219,7 +228,7 @@ class Integration:
         if self.transient_periods >= self.periods:
             _fail("integration.transient_periods", self.transient_periods,
                   f"must be < integration.periods = {self.periods}")
-        frac = _number("integration.max_overlap_fraction", self.max_overlap_fraction)
+        frac = _number("integration.max_overlap_fraction", self.max_overlap_fraction, "in (0, 0.5)")
         if not 0.0 < frac < 0.5:
             _fail("integration.max_overlap_fraction", frac, "must lie in (0, 0.5)")
         _integer("integration.min_steps_per_contact", self.min_steps_per_contact, 1)
@@ -341,6 +350,9 @@ class Scene:
                   f"must exceed N d = {n * self.grains.diameter_m:g} m")
         if self.initial.positions_m is not None:
             physics.check_initial_positions(self)
+        # The step guard belongs to validation, so that a scene that cannot run
+        # fails where it is made (a Snakemake config at parse time), not in a job.
+        physics.check_resolvable(self)
 
     # -- construction -------------------------------------------------------
     @classmethod

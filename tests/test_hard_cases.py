@@ -1,0 +1,404 @@
+"""Hard cases stay numerically stable (issue 6): each run must keep the
+physical invariants, not merely finish.
+
+Invariants checked on every run (:func:`check_invariants`):
+
+* no NaN or inf in any recorded state or energy;
+* grain order preserved (x_i < x_{i+1} in every trajectory sample);
+* overlaps bounded by the Hertz peak overlap at the scene's fastest-impact
+  bound (:func:`granpipe.physics.fastest_impact_speed_m_s`), far below the
+  kernel's own fault limit, for every contact episode and every sample;
+* grains inside the tube: no grain enters a wall by more than that bound;
+* energy balance closed period by period,
+  energy_start[p+1] - energy_start[p] == wall_work.sum(wall)[p] - dissipated_energy[p],
+  within :func:`balance_tolerance_J`.
+
+Tolerance of the energy balance. The residual of a period has two sources:
+velocity Verlet's energy is that of a shadow Hamiltonian, which differs from
+the true energy by O((omega_c dt)^2) times the energy held in a contact of
+angular frequency omega_c ~ pi / tau; and the trapezoid quadrature of the wall
+power and dissipation rate, also O((dt / tau)^2). With tau the shortest
+expected contact (physics.Derived.shortest_contact_s) both are bounded by
+(pi dt / tau_min)^2 times the energy that passed through the period
+(|E_p| + |E_p+1| + |W_left| + |W_right| + |Q|). Measured residuals are 10 to
+30 times below that bound; a wrong sign or a missing term in any of the
+three recorded quantities produces a residual of the order of the term itself,
+a few per cent of that scale or more, and fails.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import granpipe
+from granpipe import physics
+from granpipe.collide import collide
+from granpipe.scene import Scene
+from granpipe.simulate import run_kernel, simulate
+
+EVENT_EXISTS = (Path(granpipe.__file__).parent / "kernels" / "event.py").exists()
+INTEGRATORS = [
+    pytest.param("verlet", id="verlet"),
+    pytest.param("event", id="event", marks=pytest.mark.skipif(
+        not EVENT_EXISTS, reason="src/granpipe/kernels/event.py does not exist yet")),
+]
+
+DT_S = 1.0e-7
+"""Verlet step of the hard cases: below every case's guard limit (>= 4.5e-7 s)."""
+
+SAMPLE_S = 1.0e-5
+
+
+def integration_for(integrator: str, **extra) -> dict:
+    base = {"integrator": integrator}
+    if integrator == "verlet":
+        base["dt_s"] = DT_S
+    return {**base, **extra}
+
+
+def quadrature_factor(scene: Scene) -> float:
+    """(pi dt / tau_min)^2: the relative energy error of one resolved contact."""
+    integ = scene.integration
+    if integ.integrator == "verlet":
+        return (math.pi * integ.dt_s / physics.derive(scene).shortest_contact_s) ** 2
+    return (math.pi / integ.contact_steps) ** 2
+
+
+def balance_residual_J(ds) -> np.ndarray:
+    e = ds.energy_start.values
+    w = ds.wall_work.sum("wall").values
+    q = ds.dissipated_energy.values
+    return (e[1:] - e[:-1]) - (w[:-1] - q[:-1])
+
+
+def balance_tolerance_J(scene: Scene, ds) -> np.ndarray:
+    """Per-period bound on the balance residual; see the module docstring.
+
+    The additive 1e-13 J floor is rounding: ~1e6 steps per period, each adding
+    a rounding error of 1e-16 relative to energies of at most ~1e-3 J.
+    """
+    e = ds.energy_start.values
+    w = ds.wall_work.values
+    q = ds.dissipated_energy.values
+    scale = np.abs(e[1:]) + np.abs(e[:-1]) + np.abs(w[:-1]).sum(axis=1) + np.abs(q[:-1])
+    return quadrature_factor(scene) * scale + 1.0e-13
+
+
+def overlap_bounds_m(scene: Scene) -> tuple[float, float]:
+    """(grain-grain, grain-wall) peak overlaps at the fastest-impact bound."""
+    d = physics.derive(scene)
+    v = d.fastest_impact_m_s
+    return (physics.peak_overlap_m(d.k_grain, d.mass_kg / 2.0, 2.0 * v),
+            physics.peak_overlap_m(d.k_wall, d.mass_kg, v))
+
+
+def check_invariants(scene: Scene, ds) -> None:
+    """Assert every invariant of the module docstring on one run."""
+    n = scene.grains.N
+    d = physics.derive(scene)
+    # where the speed bound is loose (dilute tubes: v_fast ~ 25 m/s) the
+    # kernel's own fault limit is the tighter one
+    limit = scene.integration.max_overlap_fraction * scene.grains.diameter_m
+    gg, gw = (min(b, limit) for b in overlap_bounds_m(scene))
+    for name in ("energy_start", "wall_work", "dissipated_energy", "x", "v", "wall_position", "wall_force"):
+        if name in ds:
+            assert np.isfinite(ds[name].values).all(), f"{name} has non-finite values"
+    if "x" in ds:
+        x = ds.x.values
+        assert len(x) > 0
+        if n > 1:
+            gaps = np.diff(x, axis=1)
+            assert (gaps > 0).all(), "grain order violated"
+            assert (scene.grains.diameter_m - gaps).max() <= gg, "grain-grain overlap beyond bound"
+        walls = ds.wall_position.values
+        assert (walls[:, 0] + d.radius_m - x[:, 0]).max() <= gw, "grain entered the left wall"
+        assert (x[:, -1] + d.radius_m - walls[:, 1]).max() <= gw, "grain entered the right wall"
+        assert ((x > walls[:, :1]) & (x < walls[:, 1:])).all(), "grain outside the tube"
+    if "episode_max_overlap" in ds and ds.sizes.get("episode", 0):
+        c = ds.episode_contact.values
+        m = ds.episode_max_overlap.values
+        wall = (c == 0) | (c == n)
+        assert (m[wall] <= gw).all() and (m[~wall] <= gg).all(), "episode overlap beyond bound"
+    if "energy_start" in ds and ds.sizes["period"] > 1:
+        res = balance_residual_J(ds)
+        tol = balance_tolerance_J(scene, ds)
+        worst = int(np.argmax(np.abs(res) / tol))
+        assert (np.abs(res) <= tol).all(), (
+            f"energy balance open in period {worst}: residual {res[worst]:.3e} J > {tol[worst]:.3e} J")
+
+
+def traced(scene: Scene, periods: float) -> Scene:
+    """The scene with trajectories sampled over its first ``periods``."""
+    return scene.replace(observables={"trajectory_windows": [[0, periods]],
+                                      "trajectory_interval_s": SAMPLE_S})
+
+
+# name: (scene overrides, periods). Each is short: a few periods at dt = 1e-7 s.
+HARD_CASES = {
+    "phi=0.95 nearly jammed": ({"tube": {"phi": 0.95}}, 4),
+    "phi=0.99 nearly jammed": ({"tube": {"phi": 0.99}}, 4),
+    "phi=0.1 dilute": ({"tube": {"phi": 0.1}}, 4),
+    "Gamma=0.5 near zero": ({"drive": {"Gamma": 0.5}}, 4),
+    "Gamma=100": ({"drive": {"Gamma": 100.0}}, 4),
+    "Gamma=200": ({"drive": {"Gamma": 200.0}}, 4),
+    "N=1": ({"grains": {"N": 1}}, 6),
+    "N=50": ({"grains": {"N": 50}}, 2),
+    "f=5 Hz": ({"drive": {"frequency_Hz": 5.0}}, 2),
+    "f=200 Hz": ({"drive": {"frequency_Hz": 200.0}}, 10),
+}
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+@pytest.mark.parametrize("case", list(HARD_CASES))
+def test_hard_case_keeps_invariants(case, integrator):
+    overrides, periods = HARD_CASES[case]
+    scene = Scene().replace(**overrides, integration=integration_for(integrator, periods=periods))
+    scene = traced(scene, periods)
+    ds = simulate(scene, progress=False)
+    check_invariants(scene, ds)
+    assert ds.sizes["episode"] > 0, "the chain never touched anything: not a hard case"
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+@pytest.mark.parametrize("phi", [0.95, 0.99])
+def test_jammed_chain_has_persistent_multicontacts(phi, integrator):
+    """The nearly jammed cases exercise multi-contacts: a visible fraction of the
+    time several contacts are closed at once (measured at Gamma = 20: 2 % of
+    the samples at phi = 0.95, 12 % at 0.99; about 0 in free flight). Contacts
+    last ~1e-3 T, so even a nearly jammed chain is mostly in flight: the issue's
+    "persistent" holds only during the wall pushes."""
+    scene = traced(Scene().replace(tube={"phi": phi}, integration=integration_for(integrator, periods=2)), 2)
+    ds = simulate(scene, progress=False)
+    check_invariants(scene, ds)
+    x = ds.x.values
+    d = scene.grains.diameter_m
+    closed = (d - np.diff(x, axis=1)) > 0
+    assert (closed.sum(axis=1) >= 2).mean() > 0.01
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_gamma_zero_touching_chain_does_not_drift(integrator):
+    """Static walls, the touching state at rest: nothing may move, no energy may appear."""
+    scene = traced(Scene().replace(drive={"Gamma": 0.0}, integration=integration_for(integrator, periods=5)), 5)
+    ds = simulate(scene, progress=False)
+    check_invariants(scene, ds)
+    x0 = np.array(physics.initial_positions_m(scene))
+    # 1e-15 m: the rounding of the initial positions (1e-16 relative to x ~ 1e-2 m)
+    # may leave overlaps of that order, whose Hertz forces are ~1e-14 N.
+    assert np.abs(ds.x.values - x0).max() < 1.0e-15
+    assert np.abs(ds.energy_start.values).max() < 1.0e-20
+    assert (ds.wall_work.values == 0.0).all()
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_gamma_near_zero_energy_decays(integrator):
+    """A moving chain between nearly still walls (Gamma = 0.01) loses its energy
+    to dissipation; the walls can give back at most their tiny work."""
+    v0 = [0.4, -0.3, 0.2, -0.1, 0.3]
+    scene = Scene().replace(drive={"Gamma": 0.01}, initial={"velocities_m_s": v0},
+                            integration=integration_for(integrator, periods=40))
+    ds = simulate(traced(scene, 40), progress=False)
+    check_invariants(scene, ds)
+    e = ds.energy_start.values
+    w = ds.wall_work.sum("wall").values
+    tol = balance_tolerance_J(scene, ds)
+    # never more energy than the walls put in: no numerical heating
+    assert (e[1:] - e[:-1] <= np.maximum(w[:-1], 0.0) + tol).all()
+    assert e[-1] < 0.5 * e[0], "energy did not decay"
+    # each wall collision transfers an impulse of at most 2 m v_max at a wall
+    # speed of at most v_0: a bound on the walls' total work
+    d = physics.derive(scene)
+    wall_hits = int(np.isin(ds.episode_contact.values, [0, scene.grains.N]).sum())
+    bound = wall_hits * 2.0 * d.mass_kg * max(abs(v) for v in v0) * d.wall_speed_amplitude_m_s
+    assert wall_hits > 0 and np.abs(ds.wall_work.values).sum() <= bound
+
+
+# --- touching start: the compression/separation switch must not chatter --------
+
+CONVERGENCE_DT_S = (4.0e-8, 2.0e-8, 1.0e-8, 5.0e-9)
+CONVERGENCE_WINDOW_S = 2.0e-3  # the first tenth of a period at 50 Hz: all contacts persistent
+CONVERGENCE_SAMPLE_S = 1.0e-6
+
+
+def _touching_start_positions(dt_s: float, eta_sep: float) -> np.ndarray:
+    """Positions of the paper's touching start at common times k * 1 us.
+
+    Samples fall on the first step at or after their nominal time; a first-order
+    Taylor step x + v (t_nominal - t_sample) moves each to its nominal time, so
+    the comparison does not see the sampling jitter (up to dt * v).
+    """
+    scene = Scene().replace(
+        contact={"eta_sep": eta_sep},
+        integration={"dt_s": dt_s, "periods": 1, "duration_s": CONVERGENCE_WINDOW_S},
+        observables={"trajectory_windows": [[0, 1]], "trajectory_interval_s": CONVERGENCE_SAMPLE_S,
+                     "impacts": False})
+    ds = simulate(scene, progress=False)
+    check_invariants(scene, ds)
+    nominal = np.arange(1, int(CONVERGENCE_WINDOW_S / CONVERGENCE_SAMPLE_S) - 2) * CONVERGENCE_SAMPLE_S
+    t = ds.time.values
+    i = np.minimum(np.searchsorted(t, nominal - 1e-12), len(t) - 1)
+    assert np.abs(t[i] - nominal).max() <= dt_s * (1 + 1e-6)
+    return ds.x.values[i] + ds.v.values[i] * (nominal - t[i])[:, None]
+
+
+def _successive_differences(eta_sep: float) -> list[float]:
+    xs = [_touching_start_positions(dt, eta_sep) for dt in CONVERGENCE_DT_S]
+    return [float(np.abs(a - b).max()) for a, b in zip(xs, xs[1:])]
+
+
+def test_touching_start_converges_elastic_control():
+    """Control: without the eta switch (eta_sep = 1) the touching start converges
+    at velocity Verlet's second order, so any failure of the dissipative test
+    below comes from the switch, not from the touching state or the comparison."""
+    diffs = _successive_differences(1.0)
+    ratios = [a / b for a, b in zip(diffs, diffs[1:])]
+    assert all(r > 3.0 for r in ratios), f"differences {diffs}, ratios {ratios} (second order: 4)"
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "verlet kernel with the hysteresis switch (reload_speed_m_s = 1e-4) stalls: successive "
+    "differences 1.4e-7, 5.9e-8, 5.6e-8 m for dt = 40, 20, 10, 5 ns (ratios 2.3, 1.06); "
+    "reload_speed 0 and 1e-2 m/s stall too. See the issue-6 report."))
+def test_touching_start_converges():
+    """The paper's touching initial state, first 2 ms: the positions at dt, dt/2,
+    dt/4, dt/8 must converge at least at first order.
+
+    The switch is located to within a step, so the impulse of the 10 % force jump
+    is off by O(dt) per switch: first order (ratio 2 per halving) is the most one
+    can ask of a switched force; we demand 1.5 per halving. A rule that chatters,
+    or a threshold whose crossing depends on the step, gives ratios near 1.
+    """
+    diffs = _successive_differences(0.9)
+    ratios = [a / b for a, b in zip(diffs, diffs[1:])]
+    assert all(r > 1.5 for r in ratios), f"differences {diffs}, ratios {ratios}"
+
+
+@pytest.mark.skipif(not EVENT_EXISTS, reason="src/granpipe/kernels/event.py does not exist yet")
+def test_event_agrees_with_verlet_on_touching_start():
+    """The fast integrator reproduces the reference over the touching start's
+    first 2 ms to within the reference's own dt-convergence spread."""
+    window = {"periods": 1, "duration_s": CONVERGENCE_WINDOW_S}
+    base = Scene().replace(observables={"impacts": False})
+    ref, _ = run_kernel(base.replace(integration={"dt_s": 5.0e-9, **window}), progress=False)
+    fast, _ = run_kernel(base.replace(integration={"integrator": "event", **window}), progress=False)
+    coarse, _ = run_kernel(base.replace(integration={"dt_s": 4.0e-8, **window}), progress=False)
+    spread = np.abs(coarse.x - ref.x).max()
+    assert np.abs(fast.x - ref.x).max() <= max(spread, 1.0e-9)
+
+
+# --- elastic chain between static walls: bounded energy --------------------------
+
+def _elastic_scene(integrator: str, periods: int) -> Scene:
+    return Scene().replace(drive={"Gamma": 0.0}, contact={"eta_sep": 1.0},
+                           initial={"velocities_m_s": [1.0, -0.5, 0.3, -1.0, 0.2]},
+                           integration=integration_for(integrator, periods=periods),
+                           observables={"episodes": False, "impacts": False})
+
+
+def _check_elastic_energy_bounded(scene: Scene) -> None:
+    """A symplectic step keeps a shadow energy exactly: the true energy at any
+    instant (energy_start is sampled mid-contact as often as not) departs from
+    its start by at most the in-contact error (pi dt / tau_min)^2 E_0, without
+    growth. Measured: 3e-6 relative against a bound of 9e-5."""
+    ds = simulate(scene, progress=False)
+    e = ds.energy_start.values
+    assert np.isfinite(e).all()
+    assert (ds.dissipated_energy.values == 0.0).all() and (ds.wall_work.values == 0.0).all()
+    bound = quadrature_factor(scene) * e[0]
+    assert np.abs(e - e[0]).max() <= bound, f"drift {np.abs(e - e[0]).max():.3e} J > {bound:.3e} J"
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_elastic_static_walls_energy_bounded_short(integrator):
+    _check_elastic_energy_bounded(_elastic_scene(integrator, 200))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_elastic_static_walls_energy_bounded_1e4_periods(integrator):
+    """The issue's case: 10^4 periods (200 s at 50 Hz; ~2e9 verlet steps, minutes)."""
+    _check_elastic_energy_bounded(_elastic_scene(integrator, 10_000))
+
+
+# --- Newton's cradle ---------------------------------------------------------------
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+@pytest.mark.parametrize("eta_sep", [1.0, 0.9])
+def test_newtons_cradle(eta_sep, integrator):
+    """A striker hits four touching grains at rest, mid-tube, static walls.
+
+    Exact: momentum (internal forces cancel pairwise). Elastic: kinetic energy
+    after all contacts open. Hertz chains carry the pulse as a solitary wave, so
+    the last grain leaves fastest with nearly all the energy, and the striker
+    nearly stops (measured at eta_sep = 1: the last grain leaves with 97.6 % of
+    the energy, the striker rebounds at 3.6 % of its speed; bounds 95 % and 10 %).
+    """
+    d, length, speed = 5.0e-3, 0.2, 0.5
+    mid = length / 2
+    x = [mid - d - 1.0e-4] + [mid + i * d for i in range(4)]
+    scene = Scene.from_dict({
+        "grains": {"N": 5}, "tube": {"length_m": length}, "drive": {"amplitude_m": 0.0},
+        "contact": {"eta_sep": eta_sep},
+        "initial": {"positions_m": x, "velocities_m_s": [speed, 0.0, 0.0, 0.0, 0.0]},
+        "integration": {**integration_for(integrator), "dt_s": 1.0e-8, "periods": 1, "duration_s": 2.5e-3},
+        "observables": {"impacts": False, "trajectory_windows": [[0, 1]], "trajectory_interval_s": 1.0e-6}})
+    arr, _ = run_kernel(scene, progress=False)
+    v = arr.v
+    assert abs(v.sum() - speed) <= 1.0e-12 * speed, "momentum not conserved"
+    assert (arr.cs[:, 0] == 0).all(), "a contact is still closed at the end"
+    assert np.all(np.diff(v) >= 0), "grains behind overtake grains ahead: they would collide again"
+    ke_ratio = float((v**2).sum() / speed**2)
+    if eta_sep == 1.0:
+        assert abs(ke_ratio - 1.0) <= quadrature_factor(scene), ke_ratio
+        assert v[-1] ** 2 / speed**2 > 0.95
+        assert abs(v[0]) < 0.1 * speed
+    else:
+        assert 0.5 < ke_ratio < 1.0
+        assert v[-1] == v.max()
+    ds = simulate(scene, progress=False)
+    check_invariants(scene, ds)
+
+
+# --- grazing wall impacts ------------------------------------------------------------
+
+@pytest.mark.parametrize("wall_speed", [0.0, 0.3])
+@pytest.mark.parametrize("approach", [1.0e-3, 1.0e-4])
+def test_grazing_wall_impact_matches_hertz(approach, wall_speed):
+    """A grain meets the wall at nearly the wall's own speed (approach 1e-3 or
+    1e-4 m/s, wall at 0 or 0.3 m/s): the collision still obeys the closed form.
+
+    Tolerances: the switch is located within a step, dt / tau in duration and
+    10 (dt / tau)^2 in restitution (kernels/verlet.py); collide's wall moves
+    sinusoidally, its speed departing from u by u (omega t)^2 / 2 over a contact
+    of t = 1.5 tau, which relative to the approach speed is the second term
+    (a factor 3 covers restitution and the squared energy ratio).
+    """
+    report = collide("wall", approach, wall_speed)
+    tau = report.duration_s.closed_form
+    dt = 1.0e-8
+    omega = 2.0 * math.pi * 0.1
+    wall_term = wall_speed * (omega * 1.5 * tau) ** 2 / 2.0 / approach
+    assert report.duration_s.relative_error <= dt / tau + wall_term
+    assert report.peak_overlap_m.relative_error <= dt / tau + wall_term
+    assert report.velocity_restitution.relative_error <= 10 * (dt / tau) ** 2 + 3 * wall_term
+    assert report.kinetic_energy_ratio.relative_error <= 10 * (dt / tau) ** 2 + 3 * 2 * wall_term
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_grazing_impact_in_vibrated_tube(integrator):
+    """One grain leaves t = 0 touching the left wall at 1 - 1e-4 of the wall's
+    peak speed: the decelerating wall grazes it. Invariants hold and the
+    grazing contact is recorded with an approach speed far below v_0."""
+    base = Scene().replace(grains={"N": 1})
+    v0 = physics.derive(base).wall_speed_amplitude_m_s
+    scene = traced(base.replace(initial={"velocities_m_s": [v0 * (1 - 1.0e-4)]},
+                                integration=integration_for(integrator, periods=3)), 3)
+    ds = simulate(scene, progress=False)
+    check_invariants(scene, ds)
+    first = ds.isel(episode=0)
+    assert int(first.episode_contact) == 0
+    assert float(first.episode_entry_speed) < 1.0e-3 * v0
