@@ -11,7 +11,7 @@ rename, so an interrupted run never leaves a half-written file;
 from __future__ import annotations
 
 import os
-import tempfile
+import uuid
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -138,8 +138,9 @@ def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
     stamp = datetime.now(timezone.utc).isoformat(timespec="seconds")
     history = ds.attrs.get("history", "")
     ds.attrs["history"] = (history + "\n" if history else "") + f"{stamp} written by granpipe {__version__}"
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
+    # The name is fixed before the file exists, so an interrupt at any moment
+    # after its creation lands inside the try and the file is removed.
+    tmp = path.parent / f".{path.name}.{uuid.uuid4().hex}.tmp"
     try:
         ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4")
         os.replace(tmp, path)
@@ -243,3 +244,33 @@ for _name, _long in (("phase_fit_intercept", "intercept of the collision phase a
                      ("phase_fit_Gamma_min", "smallest Gamma in the phase fit"),
                      ("phase_fit_Gamma_max", "largest Gamma in the phase fit")):
     register(_name, ("phi", "N", "f", "wall"), "1", _long)
+
+# --- accuracy-cost ladders (granpipe.accuracy, SPEC Fig. 8) -------------------
+register("collision_setting", ("collision_setting",), "1", "integrator setting of the collision ladder")
+register("collision_case", ("collision_case",), "1", "single-collision case: partner, speed, wall speed")
+register("steady_setting", ("steady_setting",), "1", "integrator setting of the steady-state ladder")
+for _ladder in ("collision", "steady"):
+    _dim = (f"{_ladder}_setting",)
+    register(f"{_ladder}_integrator", _dim, "1", "integrator (verlet or event)")
+    register(f"{_ladder}_dt", _dim, "s", "Verlet step (NaN for the event integrator)")
+    register(f"{_ladder}_contact_steps", _dim, "1",
+             "event integrator's steps per contact duration (-1 for Verlet)")
+_collision = ("collision_setting", "collision_case")
+register("collision_duration_error", _collision, "1", "relative error of the contact duration",
+         "against the closed-form Hertz duration with eta_sep")
+register("collision_restitution_error", _collision, "1", "relative error of the velocity restitution",
+         "against sqrt(eta_sep)")
+register("collision_overlap_error", _collision, "1", "relative error of the peak overlap",
+         "against (5 mu v^2 / (4 k))^(2/5)")
+register("collision_wall_clock", _collision, "s", "wall time of the single-collision run")
+register("steady_periods", ("steady_setting",), "1", "periods simulated for the setting")
+register("steady_energy", ("steady_setting",), "J", "mean chain energy over the recorded periods",
+         "period-averaged kinetic plus elastic energy")
+register("steady_energy_error", ("steady_setting",), "1", "relative error of the mean energy",
+         "against the tight-tolerance event run")
+register("steady_impact_histogram_error", ("steady_setting",), "1",
+         "total-variation distance of the impact-count histograms",
+         "impacts per period and wall, both walls pooled, against the tight-tolerance event run")
+register("steady_impact_phase_error", ("steady_setting",), "1",
+         "error of the mean largest-impact phase", "largest over the two walls, in periods")
+register("steady_wall_clock", ("steady_setting",), "s", "wall time of the run")

@@ -14,8 +14,9 @@ drive          Gamma (A (2 pi f)^2 / g) or amplitude_m; frequency_Hz
 contact        eta_sep (energy returned / stored, 1 = elastic),
                reload_speed_m_s (see :class:`Contact`)
 effects        dissipation, wall_motion, gravity, gravity_m_s2
-integration    integrator (verlet | event), dt_s, contact_steps, periods,
-               transient_periods, max_overlap_fraction, min_steps_per_contact
+integration    integrator (verlet | event), dt_s, contact_steps,
+               closed_form_pairs, periods, transient_periods,
+               max_overlap_fraction, min_steps_per_contact
 observables    energy, impacts, episodes, trajectory_windows,
                trajectory_interval_s, peak_drop_ratio, *_capacity
 initial        positions_m, velocities_m_s (default: the paper's state)
@@ -197,7 +198,8 @@ class Integration:
 
     ``dt_s`` is the fixed step of ``verlet``; ``contact_steps`` is the number of
     steps per closed-form contact duration that ``event`` resolves a contact
-    with; ``closed_form_pairs`` lets it resolve an isolated grain-grain contact
+    with (the default 32 keeps single collisions within 1e-6 of closed form,
+    128 within 1e-8: granpipe.accuracy.collision_ladder); ``closed_form_pairs`` lets it resolve an isolated grain-grain contact
     in closed form instead (false: every contact is integrated).
     ``duration_s`` (default: ``periods`` whole periods) ends a run
     inside its last period, for single collisions. ``transient_periods`` are simulated without recording episodes,
@@ -206,7 +208,7 @@ class Integration:
 
     integrator: str = "verlet"
     dt_s: float = 1.0e-8
-    contact_steps: int = 40
+    contact_steps: int = 32
     closed_form_pairs: bool = True
     periods: int = 1000
     duration_s: float | None = None

@@ -118,6 +118,7 @@ def kernel_params(scene: Scene) -> np.ndarray:
     p[L.P_RECORD_FROM] = scene.integration.transient_periods * d.period_s
     p[L.P_CONTACT_STEPS] = scene.integration.contact_steps
     p[L.P_END_TIME] = run_duration_s(scene)
+    p[L.P_CLOSED_FORM] = 1.0 if scene.integration.closed_form_pairs else 0.0
     return p
 
 

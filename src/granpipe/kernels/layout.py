@@ -34,7 +34,8 @@ P_TRAJ_INTERVAL = 15
 P_RECORD_FROM = 16       # time [s] before which episodes, peaks, samples are not recorded
 P_CONTACT_STEPS = 17     # event integrator: steps per closed-form contact duration
 P_END_TIME = 18          # the run ends here [s] (periods / f unless integration.duration_s)
-NPARAM = 19
+P_CLOSED_FORM = 19       # event integrator: 1 to resolve isolated grain pairs in closed form
+NPARAM = 20
 
 # contact state: float64[C, NCS]
 CS_PHASE = 0             # 0 open (no overlap), 1 compression, 2 separation
