@@ -233,7 +233,8 @@ def _touching_start_positions(dt_s: float, eta_sep: float) -> np.ndarray:
     """
     scene = Scene().replace(
         contact={"eta_sep": eta_sep},
-        integration={"dt_s": dt_s, "periods": 1, "duration_s": CONVERGENCE_WINDOW_S},
+        integration={"integrator": "verlet", "dt_s": dt_s, "periods": 1,
+                     "duration_s": CONVERGENCE_WINDOW_S},
         observables={"trajectory_windows": [[0, 1]], "trajectory_interval_s": CONVERGENCE_SAMPLE_S,
                      "impacts": False})
     ds = simulate(scene, progress=False)
@@ -283,9 +284,9 @@ def test_event_agrees_with_verlet_on_touching_start():
     first 2 ms to within the reference's own dt-convergence spread."""
     window = {"periods": 1, "duration_s": CONVERGENCE_WINDOW_S}
     base = Scene().replace(observables={"impacts": False})
-    ref, _ = run_kernel(base.replace(integration={"dt_s": 5.0e-9, **window}), progress=False)
+    ref, _ = run_kernel(base.replace(integration={"integrator": "verlet", "dt_s": 5.0e-9, **window}), progress=False)
     fast, _ = run_kernel(base.replace(integration={"integrator": "event", **window}), progress=False)
-    coarse, _ = run_kernel(base.replace(integration={"dt_s": 4.0e-8, **window}), progress=False)
+    coarse, _ = run_kernel(base.replace(integration={"integrator": "verlet", "dt_s": 4.0e-8, **window}), progress=False)
     spread = np.abs(coarse.x - ref.x).max()
     assert np.abs(fast.x - ref.x).max() <= max(spread, 1.0e-9)
 
@@ -377,7 +378,7 @@ def test_grazing_wall_impact_matches_hertz(approach, wall_speed):
     of t = 1.5 tau, which relative to the approach speed is the second term
     (a factor 3 covers restitution and the squared energy ratio).
     """
-    report = collide("wall", approach, wall_speed)
+    report = collide("wall", approach, wall_speed, integration={"integrator": "verlet"})
     tau = report.duration_s.closed_form
     dt = 1.0e-8
     omega = 2.0 * math.pi * 0.1

@@ -59,7 +59,7 @@ def test_killed_mid_simulation_leaves_nothing(sig, tmp_path):
     """Killed once the progress bar shows the kernel running (after 3 s)."""
     out = tmp_path / "results"
     out.mkdir()
-    proc, err = _start(["--periods", "200", "--dt", "1e-8", "--progress", "-o", str(out / "run.nc")], tmp_path)
+    proc, err = _start(["--periods", "200", "--integrator", "verlet", "--dt", "1e-8", "--progress", "-o", str(out / "run.nc")], tmp_path)
     _wait_for(lambda: b"periods" in b"".join(err), 60, proc, "the progress bar")
     proc.send_signal(sig)
     assert proc.wait(timeout=30) == 128 + sig
@@ -75,7 +75,7 @@ def test_killed_while_writing_leaves_nothing(sig, tmp_path):
     out.mkdir()
     scene = tmp_path / "scene.yaml"
     scene.write_text(yaml.safe_dump({
-        "integration": {"dt_s": 1.0e-7, "periods": 5},
+        "integration": {"integrator": "verlet", "dt_s": 1.0e-7, "periods": 5},
         "observables": {"trajectory_windows": [[0, 5]], "trajectory_interval_s": 1.0e-7}}))
     proc, err = _start(["--scene", str(scene), "-o", str(out / "run.nc")], tmp_path)
     _wait_for(lambda: any(p.name.endswith(".tmp") for p in out.iterdir()), 120, proc, "the temporary file")

@@ -18,6 +18,7 @@ from granpipe.scene import Scene
 from granpipe.simulate import SimulationError, simulate
 
 DT = 1.0e-8
+REFERENCE = {"integrator": "verlet", "dt_s": DT}
 SPEEDS = (0.1, 0.5, 2.0)
 
 
@@ -29,7 +30,7 @@ def _tolerances(report, eta_sep=0.9):
 @pytest.mark.parametrize("speed", SPEEDS)
 @pytest.mark.parametrize("partner, wall_speed", [("wall", 0.0), ("wall", 0.3), ("grain", 0.0)])
 def test_collision_matches_hertz(partner, wall_speed, speed):
-    r = collide(partner, speed, wall_speed, integration={"integrator": "verlet", "dt_s": DT})
+    r = collide(partner, speed, wall_speed, integration=REFERENCE)
     tol = _tolerances(r)
     assert r.duration_s.relative_error < tol["duration"]
     assert r.velocity_restitution.relative_error < tol["energy"]
@@ -39,13 +40,13 @@ def test_collision_matches_hertz(partner, wall_speed, speed):
 
 def test_restitution_is_sqrt_eta_not_eta():
     """The paper's 'restitution 0.9' is the energy ratio: the speed ratio is sqrt(0.9)."""
-    r = collide("wall", 1.0, integration={"dt_s": DT})
+    r = collide("wall", 1.0, integration=REFERENCE)
     assert r.velocity_restitution.measured == pytest.approx(math.sqrt(0.9), rel=1e-7)
     assert r.kinetic_energy_ratio.measured == pytest.approx(0.9, rel=1e-7)
 
 
 def test_elastic_collision_duration_is_hertz_2_9432():
-    r = collide("wall", 1.0, integration={"dt_s": DT}, eta_sep=1.0)
+    r = collide("wall", 1.0, integration=REFERENCE, eta_sep=1.0)
     d = physics.derive(Scene.from_dict({"grains": {"N": 1}}))
     tau = physics.HERTZ_DURATION_COEFF * (4 * d.k_wall / (5 * d.mass_kg)) ** -0.4
     assert r.duration_s.measured == pytest.approx(tau, rel=1e-6)
@@ -56,7 +57,7 @@ def _free_scene(positions, velocities, eta_sep=1.0, periods=20, **observables):
     return Scene.from_dict({
         "grains": {"N": len(positions)}, "tube": {"phi": 0.5}, "drive": {"Gamma": 0.0},
         "contact": {"eta_sep": eta_sep}, "effects": {"wall_motion": False},
-        "integration": {"periods": periods},
+        "integration": {**REFERENCE, "periods": periods},
         "initial": {"positions_m": positions, "velocities_m_s": velocities},
         "observables": {"impacts": False, **observables}})
 
@@ -93,7 +94,7 @@ def test_newtons_cradle_passes_momentum_through_resting_chain():
 
 @pytest.fixture(scope="module")
 def vibrated_run():
-    scene = Scene.from_dict({"integration": {"periods": 6},
+    scene = Scene.from_dict({"integration": {**REFERENCE, "periods": 6},
                              "observables": {"trajectory_windows": [[0, 6]], "trajectory_interval_s": 2e-5}})
     return scene, simulate(scene)
 
@@ -135,13 +136,13 @@ def test_impacts_recorded_per_period(vibrated_run):
 
 
 def test_overlap_guard_stops_run_with_time_and_grains():
-    scene = collision_scene("grain", 2.0, integration={"max_overlap_fraction": 1e-3})
+    scene = collision_scene("grain", 2.0, integration={**REFERENCE, "max_overlap_fraction": 1e-3})
     with pytest.raises(SimulationError, match=r"t = .* grains 0 and 1 .*max_overlap_fraction"):
         simulate(scene)
 
 
 def test_unrequested_recordings_are_absent():
-    scene = Scene.from_dict({"integration": {"periods": 1},
+    scene = Scene.from_dict({"integration": {**REFERENCE, "periods": 1},
                              "observables": {"impacts": False, "episodes": False}})
     ds = simulate(scene)
     assert "episode_start" not in ds and "impact_time" not in ds and "x" not in ds

@@ -206,7 +206,7 @@ class Integration:
     impacts or trajectories (per-period energies are always recorded).
     """
 
-    integrator: str = "verlet"
+    integrator: str = "event"
     dt_s: float = 1.0e-8
     contact_steps: int = 32
     closed_form_pairs: bool = True
