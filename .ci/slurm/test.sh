@@ -1,0 +1,86 @@
+#!/usr/bin/env bash
+# The smoke workflow on a real one-node SLURM cluster, compared with a local
+# run: `bash .ci/slurm/test.sh` from anywhere (root; .ci/run calls it).
+#
+# 1. start munged, slurmctld, slurmd (.ci/slurm/start.sh; installs them),
+# 2. run config/smoke.yaml locally (-j2) and with --profile profiles/slurm-ci,
+#    each in its own copy of the working tree,
+# 3. check that every job ran inside a SLURM job and that both runs wrote
+#    the same netCDF values (.ci/slurm/check.py),
+# 4. always stop the daemons by their PIDs (.ci/slurm/stop.sh).
+# SLURM_TEST_TIMEOUT bounds each Snakemake run [s] (default 900); the
+# executor waits forever for a job it cannot see, so never run it unbounded.
+# SLURM_TEST_KEEP=1 keeps the two copies for inspection.
+set -euo pipefail
+
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+repo="$(cd "$here/../.." && pwd)"
+limit="${SLURM_TEST_TIMEOUT:-900}"
+python="${PYTHON:-python3}"
+
+log() { echo "[slurm-test] $*" >&2; }
+
+command -v snakemake >/dev/null || { log "snakemake not on PATH"; exit 1; }
+"$python" -c "import snakemake_executor_plugin_slurm" 2>/dev/null || {
+    log "snakemake-executor-plugin-slurm missing: pip install -e '.[test]'"; exit 1; }
+
+"$python" "$here/check.py" profiles "$repo"
+
+work="$(mktemp -d "${TMPDIR:-/tmp}/granpipe-slurm-test.XXXXXX")"
+# Both runs share one numba cache: the local run compiles, the SLURM run loads.
+export NUMBA_CACHE_DIR="$work/numba"
+
+cleanup() {
+    rc=$?
+    bash "$here/stop.sh" || true
+    if [[ "${SLURM_TEST_KEEP:-0}" == 1 || $rc -ne 0 ]]; then
+        log "runs kept in $work"
+    else
+        rm -rf "$work"
+    fi
+    exit "$rc"
+}
+trap cleanup EXIT
+trap 'exit 130' INT TERM
+
+# The files a fresh clone would have (tracked, or new and not ignored).
+for side in local slurm; do
+    mkdir -p "$work/$side"
+    git -C "$repo" ls-files -z --cached --others --exclude-standard \
+        | tar -C "$repo" --null -T - --ignore-failed-read -cf - 2>/dev/null \
+        | tar -xf - -C "$work/$side"
+done
+
+bash "$here/start.sh"
+
+# Both runs import the installed granpipe; if its sources change in between
+# (an editable install being edited), results may differ for that alone.
+package_hash() {
+    "$python" -c 'import granpipe, hashlib, pathlib
+root = pathlib.Path(granpipe.__file__).parent
+print(hashlib.sha256(b"".join(p.read_bytes() for p in sorted(root.rglob("*.py")))).hexdigest())'
+}
+package_before="$(package_hash)"
+
+t0=$SECONDS
+log "local run (-j2)"
+(cd "$work/local" && timeout "$limit" snakemake -j2 --configfile config/smoke.yaml \
+    >"$work/local.log" 2>&1) || { tail -n 40 "$work/local.log" >&2; log "local run failed"; exit 1; }
+t1=$SECONDS
+log "local run done in $((t1 - t0)) s; SLURM run (--profile profiles/slurm-ci)"
+if ! (cd "$work/slurm" && timeout "$limit" snakemake --profile profiles/slurm-ci \
+    --configfile config/smoke.yaml >"$work/slurm.log" 2>&1); then
+    tail -n 60 "$work/slurm.log" >&2
+    squeue --states=all >&2 || true
+    find "$work/slurm/.snakemake/slurm_logs" -name '*.log' -exec tail -n 20 {} + >&2 || true
+    log "SLURM run failed (or ran past ${limit} s)"
+    exit 1
+fi
+log "SLURM run done in $((SECONDS - t1)) s"
+if [[ "$(package_hash)" != "$package_before" ]]; then
+    log "WARNING: granpipe's sources changed during the test;" \
+        "a difference found below may come from that edit"
+fi
+
+"$python" "$here/check.py" run "$work/local" "$work/slurm"
+log "passed in $SECONDS s"

@@ -1,0 +1,51 @@
+# Profile for the one-node test cluster of .ci/slurm/start.sh, used by
+# .ci/slurm/test.sh with config/smoke.yaml. Same grouping as
+# profiles/slurm; differs where a cluster without accounting needs it.
+
+# Submit every job with sbatch.
+executor: slurm
+
+# Enough to keep the node's CPUs busy.
+jobs: 4
+
+# CPUs of one cluster job; grouped jobs run in series inside it.
+cores: 1
+
+default-resources:
+  # The test cluster's only partition (start.sh). No account: it has no
+  # accounting, and the plugin then submits without -A.
+  slurm_partition: ci
+  # Fallbacks; every rule declares its own (config/smoke.yaml resources:).
+  runtime: 10
+  mem_mb: 1000
+
+# As in profiles/slurm (test.sh fails if they differ).
+groups:
+  - simulate=points
+  - summarize=points
+  - aggregate=finish
+  - fit_phase=finish
+  - fig2_positions=finish
+  - fig3_phase=finish
+  - fig4_collisions=finish
+  - fig5_energy=finish
+  - fig6_phase_diagram_phi=finish
+  - fig7_phase_diagram_N=finish
+  - fig8_accuracy_cost=finish
+group-components:
+  # The smoke config's 12 batches in 3 cluster jobs, so grouping is tested.
+  - points=4
+  - finish=20
+
+# Same machine, same file system: no need to wait long for outputs [s].
+latency-wait: 5
+
+# Without slurmdbd, sacct fails and the plugin would wait forever; squeue
+# sees finished jobs for MinJobAge (300 s in start.sh's slurm.conf).
+slurm-status-command: squeue
+# First status check after 5 s instead of 40; must stay below MinJobAge / 3,
+# or the plugin switches back to sacct.
+slurm-init-seconds-before-status-checks: 5
+# Keep the SLURM log of every job: test.sh reads them to prove that each
+# job ran inside a SLURM allocation.
+slurm-keep-successful-logs: true
