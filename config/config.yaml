@@ -1,0 +1,124 @@
+# The paper's study, reproduced in full: `snakemake -j2` renders Figs. 2-8.
+# Validated against workflow/schemas/config.schema.yaml (unknown keys are
+# rejected); the scene section is validated by granpipe.scene.
+
+# Every simulation: this scene, with grains.N, tube.phi, drive.Gamma and
+# drive.frequency_Hz set per point from the studies' grids below.
+scene:
+  grains:             # the paper's steel-like spheres, SPEC section 1
+    diameter_m: 5.0e-3
+    density_kg_m3: 7800.0
+    youngs_modulus_Pa: 1.0e+10
+    poisson_ratio: 0.3
+  contact:
+    eta_sep: 0.9      # kinetic-energy restitution; velocity restitution sqrt(0.9)
+  integration:
+    # The event integrator flies grains exactly between contacts and resolves
+    # each contact with contact_steps steps of its closed-form duration. The
+    # paper asks for the accuracy of dt = 1e-8 s; on the Fig. 8 ladder (single
+    # collisions, worst case) Verlet at 1e-8 s errs by 4.8e-6 (duration),
+    # 2.4e-9 (restitution), 2.0e-9 (peak overlap); event at 256 steps by
+    # 1.6e-9, 2.6e-10, 3.0e-9, while 64 steps (the package default) stays at
+    # ~1e-7. Hence 256; steady-state cost per 1000 periods on that ladder:
+    # 0.6 s at 64 steps, 0.9 s at 128 (256 was not on it).
+    integrator: event
+    contact_steps: 256
+    periods: 1000             # the paper: 500 to reach the steady state ...
+    transient_periods: 500    # ... and 500 analysed (impacts recorded)
+  observables:
+    energy: true
+    impacts: true
+    episodes: true    # contact durations (summaries, Fig. 4)
+
+# What summarize_run analyses, in periods [first, last).
+analysis:
+  window: [500, 1000]
+  energy_window: [900, 1000]   # the paper averages energies over 900-1000
+
+# One simulate job per scan (f, N, phi) and Gamma bin of this width: batching
+# amortises the start-up of each job (imports, loading compiled kernels);
+# a narrower bin reruns fewer points when one Gamma changes.
+batching:
+  Gamma_bin_width: 20.0
+
+# One study per figure. A grid is the product of its axes; an axis lists
+# numbers and {from, to, step} ranges (both ends included). A point that
+# several studies share is simulated once and records what all of them ask
+# for (observables: flags or-ed, trajectory windows joined, finest interval).
+studies:
+  fig2_positions:     # x_i(t) over periods 995-1000, six drives
+    grid:
+      Gamma: [15, 15.7, 16, 20, 25, 35]
+      phi: [0.5]
+      N: [5]
+      f: [50]
+    observables:
+      trajectory_windows: [[995, 1000]]
+      trajectory_interval_s: 1.0e-4
+  fig4_collisions:    # close-ups of collisions: fine sampling
+    grid:
+      Gamma: [20]
+      phi: [0.5]
+      N: [5]
+      f: [50]
+    observables:
+      trajectory_windows: [[999, 1000]]
+      trajectory_interval_s: 5.0e-7   # ~100 samples per contact
+  # Gamma ranges from a coarse scan: at f = 50 Hz, N = 5 leaves NRM near
+  # Gamma = 17 and is CRM from about 28; longer chains need more; at 25 Hz
+  # the same Gamma means four times the amplitude and the modes come, and go,
+  # at lower Gamma.
+  fig3_phase:         # collision phase vs Gamma, N = 5
+    grid:
+      Gamma: [{from: 5, to: 40, step: 0.5}]
+      phi: [0.5]
+      N: [5]
+      f: [50]
+  fig5_energy:        # E_t / N^2 vs Gamma for N = 2..5; mode steps need the 0.5 grid
+    grid:
+      Gamma: [{from: 5, to: 40, step: 0.5}]
+      phi: [0.5]
+      N: [2, 3, 4, 5]
+      f: [50]
+  fig6_phase_diagram_phi:   # n over (phi, Gamma), N = 5
+    grid:
+      Gamma: [{from: 5, to: 40, step: 1}]
+      phi: [0.3, 0.4, 0.5, 0.6, 0.7]
+      N: [5]
+      f: [50]
+  fig7_phase_diagram_N:     # NRM / PRM / CRM over (N, Gamma), one grid per frequency
+    grid:
+      - Gamma: [{from: 1, to: 30, step: 1}]
+        phi: [0.5]
+        N: [{from: 1, to: 10, step: 1}]
+        f: [25]
+      - Gamma: [{from: 2, to: 60, step: 2}]
+        phi: [0.5]
+        N: [{from: 1, to: 10, step: 1}]
+        f: [50]
+
+# Fig. 8: the accuracy-vs-cost ladder (granpipe.accuracy.accuracy_cost):
+# Verlet at dt 4e-8 ... 5e-9 s, event at 16 ... 256 steps per contact.
+accuracy:
+  quick: false
+
+# Presentation options of each figure (restyling reruns only that figure).
+figures:
+  fig2_positions:
+    periods: [995, 1000]
+  fig3_phase: {}
+  fig4_collisions:
+    closeup_periods: 0.01     # half-width of each close-up [T]
+  fig5_energy: {}
+  fig6_phase_diagram_phi: {}
+  fig7_phase_diagram_N: {}
+  fig8_accuracy_cost: {}
+
+# Per job, for cluster profiles: runtime [min], mem_mb [MB]; simulate's
+# runtime is runtime_per_point times the points in its batch.
+resources:
+  simulate: {runtime_per_point: 2, mem_mb: 2000}
+  summarize: {runtime: 10, mem_mb: 2000}
+  aggregate: {runtime: 10, mem_mb: 2000}
+  accuracy: {runtime: 60, mem_mb: 2000}
+  figure: {runtime: 10, mem_mb: 2000}

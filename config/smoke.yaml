@@ -1,0 +1,64 @@
+# A tiny sweep that exercises every rule in a few minutes (CI, .ci/run):
+# `snakemake -j2 --configfile config/smoke.yaml`. Few periods and two or three
+# points per study: it checks the plumbing, not the physics. Snakemake merges
+# this file over config/config.yaml key by key, so it sets every key it needs.
+scene:
+  contact:
+    eta_sep: 0.9
+  integration:
+    integrator: event
+    contact_steps: 64
+    periods: 40
+    transient_periods: 20
+  observables:
+    energy: true
+    impacts: true
+    episodes: true
+
+analysis:
+  window: [20, 40]
+  energy_window: [30, 40]
+
+batching:
+  Gamma_bin_width: 10.0
+
+studies:
+  fig2_positions:
+    grid: {Gamma: [15, 20], phi: [0.5], N: [5], f: [50]}
+    observables:
+      trajectory_windows: [[38, 40]]
+      trajectory_interval_s: 1.0e-4
+  fig4_collisions:
+    grid: {Gamma: [20], phi: [0.5], N: [5], f: [50]}
+    observables:
+      trajectory_windows: [[39, 40]]
+      trajectory_interval_s: 1.0e-6
+  fig3_phase:
+    grid: {Gamma: [{from: 16, to: 24, step: 4}], phi: [0.5], N: [5], f: [50]}
+  fig5_energy:
+    grid: {Gamma: [16, 24], phi: [0.5], N: [2, 5], f: [50]}
+  fig6_phase_diagram_phi:
+    grid: {Gamma: [16, 24], phi: [0.4, 0.5], N: [5], f: [50]}
+  fig7_phase_diagram_N:
+    grid: {Gamma: [16, 24], phi: [0.5], N: [1, 2], f: [25, 50]}
+
+accuracy:
+  quick: true        # two settings per integrator, a few periods
+
+figures:
+  fig2_positions:
+    periods: [38, 40]
+  fig3_phase: {}
+  fig4_collisions:
+    closeup_periods: 0.01
+  fig5_energy: {}
+  fig6_phase_diagram_phi: {}
+  fig7_phase_diagram_N: {}
+  fig8_accuracy_cost: {}
+
+resources:
+  simulate: {runtime_per_point: 1, mem_mb: 1000}
+  summarize: {runtime: 5, mem_mb: 1000}
+  aggregate: {runtime: 5, mem_mb: 1000}
+  accuracy: {runtime: 5, mem_mb: 1000}
+  figure: {runtime: 5, mem_mb: 1000}

@@ -1,0 +1,44 @@
+"""Fig. 3: mean collision phase at each wall versus Gamma, with the linear fits."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from granpipe.analysis.phase import PHASE_FIT_MIN_RESULTANT, WALL_EXTREME_PHASE, unwrap_about
+from granpipe.figures import new_figure
+
+COLOURS = {"left": "tab:blue", "right": "tab:red"}
+
+
+def plot(sweep, fit):
+    """``sweep``: from granpipe.analysis.aggregate over Gamma at one (phi, N, f);
+    ``fit``: granpipe.analysis.fit_phase_vs_gamma of it."""
+    point = {dim: sweep[dim].values[0] for dim in ("phi", "N", "f")}
+    fig, ax = new_figure(5.0, 3.6)
+    gamma = sweep["Gamma"].values
+    for wall in ("left", "right"):
+        at = dict(point, wall=wall)
+        phase = sweep["mean_impact_phase"].sel(at).values
+        locked = sweep["impact_phase_resultant"].sel(at).values >= fit.attrs.get(
+            "phase_fit_min_resultant", PHASE_FIT_MIN_RESULTANT)
+        y = unwrap_about(phase, WALL_EXTREME_PHASE[wall])
+        c = COLOURS[wall]
+        ax.plot(gamma[locked], y[locked], "o", ms=4, color=c, label=f"{wall} wall")
+        ax.plot(gamma[~locked], y[~locked], "o", ms=4, mfc="none", color=c, alpha=0.5,
+                label=f"{wall} wall, not locked (not fitted)")
+        ax.axhline(WALL_EXTREME_PHASE[wall], color=c, ls=":", lw=1,
+                   label=f"{wall} wall outermost ({WALL_EXTREME_PHASE[wall]:g})")
+        f = fit.sel(at)
+        a, b = float(f["phase_fit_intercept"]), float(f["phase_fit_slope"])
+        if np.isfinite(a) and np.isfinite(b):
+            g = np.array([float(f["phase_fit_Gamma_min"]), float(f["phase_fit_Gamma_max"])])
+            errors = (float(f["phase_fit_intercept_stderr"]), float(f["phase_fit_slope_stderr"]))
+            spread = f" ($\\pm${errors[0]:.1g}, $\\pm${errors[1]:.1g})" if np.all(np.isfinite(errors)) else ""
+            ax.plot(g, a + b * g, "-", color=c, lw=1.2,
+                    label=f"fit: $\\theta_c$ = {a:.4f} {b:+.5f} $\\Gamma${spread}")
+    ax.set_xlabel(r"dimensionless acceleration $\Gamma = A(2\pi f)^2/g$")
+    ax.set_ylabel(r"collision phase $\theta_c$ (periods)")
+    ax.set_title(f"Phase of the largest wall-force peak, N = {int(point['N'])}, "
+                 f"$\\phi$ = {float(point['phi']):g}, f = {float(point['f']):g} Hz")
+    ax.legend(loc="best", fontsize=6.5)
+    return fig

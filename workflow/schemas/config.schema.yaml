@@ -1,0 +1,158 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+description: >-
+  granpipe workflow configuration. Every object rejects unknown keys; the
+  scene section is checked key by key by granpipe.scene.Scene.from_dict.
+type: object
+additionalProperties: false
+required: [scene, analysis, batching, studies, accuracy, figures, resources]
+
+$defs:
+  period_window:
+    description: "[first, last) periods"
+    type: array
+    items: {type: number, minimum: 0}
+    minItems: 2
+    maxItems: 2
+  range:
+    description: "from, from + step, ..., to (both ends included)"
+    type: object
+    additionalProperties: false
+    required: [from, to, step]
+    properties:
+      from: {type: number}
+      to: {type: number}
+      step: {type: number, exclusiveMinimum: 0}
+  axis:
+    type: array
+    minItems: 1
+    items:
+      anyOf:
+        - {type: number}
+        - {$ref: "#/$defs/range"}
+  grid:
+    description: the product of its axes
+    type: object
+    additionalProperties: false
+    required: [Gamma, phi, N, f]
+    properties:
+      Gamma: {$ref: "#/$defs/axis", description: "A (2 pi f)^2 / g"}
+      phi: {$ref: "#/$defs/axis", description: "filling fraction N d / L"}
+      N: {$ref: "#/$defs/axis", description: "number of grains"}
+      f: {$ref: "#/$defs/axis", description: "drive frequency [Hz]"}
+  study:
+    type: object
+    additionalProperties: false
+    required: [grid]
+    properties:
+      grid:
+        description: one grid, or a list of grids whose points are joined
+        anyOf:
+          - {$ref: "#/$defs/grid"}
+          - {type: array, minItems: 1, items: {$ref: "#/$defs/grid"}}
+      observables:
+        description: what this study's points record on top of scene.observables
+        type: object
+        additionalProperties: false
+        properties:
+          energy: {type: boolean}
+          impacts: {type: boolean}
+          episodes: {type: boolean}
+          trajectory_windows:
+            type: array
+            items: {$ref: "#/$defs/period_window"}
+          trajectory_interval_s: {type: number, exclusiveMinimum: 0}
+  resources:
+    type: object
+    additionalProperties: false
+    required: [runtime, mem_mb]
+    properties:
+      runtime: {type: integer, minimum: 1, description: "[min]"}
+      mem_mb: {type: integer, minimum: 1}
+
+properties:
+  scene:
+    description: >-
+      the base scene (sections of granpipe.scene); grains.N, tube, drive.Gamma
+      and drive.frequency_Hz are set per point
+    type: object
+    additionalProperties: false
+    properties:
+      grains:
+        type: object
+        not: {required: [N]}
+      drive:
+        type: object
+        not: {anyOf: [{required: [Gamma]}, {required: [amplitude_m]}, {required: [frequency_Hz]}]}
+      contact: {type: object}
+      effects: {type: object}
+      integration: {type: object}
+      observables: {type: object}
+      initial: {type: object}
+  analysis:
+    type: object
+    additionalProperties: false
+    required: [window, energy_window]
+    properties:
+      window: {$ref: "#/$defs/period_window"}
+      energy_window: {$ref: "#/$defs/period_window"}
+  batching:
+    type: object
+    additionalProperties: false
+    required: [Gamma_bin_width]
+    properties:
+      Gamma_bin_width: {type: number, exclusiveMinimum: 0}
+  studies:
+    type: object
+    additionalProperties: false
+    required: [fig2_positions, fig3_phase, fig4_collisions, fig5_energy,
+               fig6_phase_diagram_phi, fig7_phase_diagram_N]
+    properties:
+      fig2_positions: {$ref: "#/$defs/study"}
+      fig3_phase: {$ref: "#/$defs/study"}
+      fig4_collisions: {$ref: "#/$defs/study"}
+      fig5_energy: {$ref: "#/$defs/study"}
+      fig6_phase_diagram_phi: {$ref: "#/$defs/study"}
+      fig7_phase_diagram_N: {$ref: "#/$defs/study"}
+  accuracy:
+    description: options of granpipe.accuracy.accuracy_cost
+    type: object
+    additionalProperties: false
+    properties:
+      quick: {type: boolean, description: "a CI smoke version: two settings per integrator, a few periods"}
+  figures:
+    type: object
+    additionalProperties: false
+    required: [fig2_positions, fig3_phase, fig4_collisions, fig5_energy,
+               fig6_phase_diagram_phi, fig7_phase_diagram_N, fig8_accuracy_cost]
+    properties:
+      fig2_positions:
+        type: object
+        additionalProperties: false
+        properties:
+          periods: {$ref: "#/$defs/period_window"}
+      fig3_phase: {type: object, additionalProperties: false}
+      fig4_collisions:
+        type: object
+        additionalProperties: false
+        properties:
+          closeup_periods: {type: number, exclusiveMinimum: 0, description: "half-width [T]"}
+      fig5_energy: {type: object, additionalProperties: false}
+      fig6_phase_diagram_phi: {type: object, additionalProperties: false}
+      fig7_phase_diagram_N: {type: object, additionalProperties: false}
+      fig8_accuracy_cost: {type: object, additionalProperties: false}
+  resources:
+    type: object
+    additionalProperties: false
+    required: [simulate, summarize, aggregate, accuracy, figure]
+    properties:
+      simulate:
+        type: object
+        additionalProperties: false
+        required: [runtime_per_point, mem_mb]
+        properties:
+          runtime_per_point: {type: number, exclusiveMinimum: 0, description: "[min]"}
+          mem_mb: {type: integer, minimum: 1}
+      summarize: {$ref: "#/$defs/resources"}
+      aggregate: {$ref: "#/$defs/resources"}
+      accuracy: {$ref: "#/$defs/resources"}
+      figure: {$ref: "#/$defs/resources"}

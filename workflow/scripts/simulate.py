@@ -1,0 +1,16 @@
+"""Simulate one batch of points (granpipe.simulate): one run netCDF per point."""
+
+import sys
+from pathlib import Path
+
+from granpipe.datasets import write_netcdf
+from granpipe.scene import Scene
+from granpipe.simulate import simulate
+
+sys.stderr = open(snakemake.log[0], "w")
+
+folder = Path(snakemake.output[0])
+for name, scene in snakemake.params.scenes.items():
+    ds = simulate(Scene.from_dict(scene), progress=False)
+    write_netcdf(ds, folder / name)
+    print(f"{name}: {ds.attrs['wall_clock_s']:.2f} s in the kernel", file=sys.stderr)

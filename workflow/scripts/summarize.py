@@ -1,0 +1,15 @@
+"""Summarize each run of a batch (granpipe.analysis.summarize_run): one netCDF per point."""
+
+import sys
+from pathlib import Path
+
+from granpipe.analysis import summarize_run
+from granpipe.datasets import open_dataset, write_netcdf
+
+sys.stderr = open(snakemake.log[0], "w")
+
+runs, summaries = Path(snakemake.input[0]), Path(snakemake.output[0])
+for run in sorted(runs.glob("*.nc")):
+    summary = summarize_run(open_dataset(run), window=tuple(snakemake.params.window),
+                            energy_window=tuple(snakemake.params.energy_window))
+    write_netcdf(summary, summaries / run.name)
