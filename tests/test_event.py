@@ -118,7 +118,7 @@ def test_first_periods_converge_and_follow_the_reference():
     periods) and stays within 20 um of the reference, which drifts from it by
     about 1 um per period: in the jammed start the reference locates each
     compression/separation switch only to its step, the event integrator exactly."""
-    base = Scene.from_dict({"integration": {"periods": 2}, "observables": {
+    base = Scene.from_dict({"integration": {"integrator": "verlet", "periods": 2}, "observables": {
         "trajectory_windows": [[0, 2]], "trajectory_interval_s": 1e-4}})
     ref = simulate(base, progress=False)
     ev = simulate(base.replace(integration={"integrator": "event"}), progress=False)
@@ -135,17 +135,24 @@ def test_first_periods_converge_and_follow_the_reference():
 def test_statistics_agree_with_the_reference():
     """Gamma = 35 (complete resonance, locked): over 100 periods after 100 of
     transient the impact count per period, the mean phase of the largest impact
-    and the mean energy agree with the fixed-step reference."""
+    (within its statistical error) and the mean energy agree with the
+    fixed-step reference."""
     base = Scene.from_dict({"drive": {"Gamma": 35.0},
-                            "integration": {"periods": 200, "transient_periods": 100}})
+                            "integration": {"integrator": "verlet", "periods": 200,
+                                            "transient_periods": 100}})
     ref = simulate(base, progress=False)
     ev = simulate(base.replace(integration={"integrator": "event"}), progress=False)
     for ds in (ref, ev):
         ds.attrs["mode"] = np.bincount(ds.impact_count.values[100:].ravel()).argmax()
     assert ref.attrs["mode"] == ev.attrs["mode"]
-    phase_ref = np.nanmean(ref.largest_impact_phase.values[100:], axis=0)
-    phase_ev = np.nanmean(ev.largest_impact_phase.values[100:], axis=0)
-    np.testing.assert_allclose(phase_ev, phase_ref, atol=0.01)
+    # The motion wanders chaotically within the locked state (phase spread ~0.04
+    # per period, correlated over periods): compare the means against their
+    # standard errors from 10 blocks of 10 periods, at three combined errors.
+    def mean_and_error(ds):
+        blocks = ds.largest_impact_phase.values[100:].reshape(10, 10, 2).mean(axis=1)
+        return blocks.mean(axis=0), blocks.std(axis=0, ddof=1) / np.sqrt(10)
+    (phase_ref, err_ref), (phase_ev, err_ev) = mean_and_error(ref), mean_and_error(ev)
+    assert (np.abs(phase_ev - phase_ref) < 3 * np.hypot(err_ref, err_ev)).all()
     e_ref = ref.kinetic_energy.values[100:].mean()
     e_ev = ev.kinetic_energy.values[100:].mean()
     assert abs(e_ev / e_ref - 1) < 0.01

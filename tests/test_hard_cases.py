@@ -37,6 +37,7 @@ import pytest
 import granpipe
 from granpipe import physics
 from granpipe.collide import collide
+from granpipe.kernels.event import ramp_collision_coefficients
 from granpipe.scene import Scene
 from granpipe.simulate import run_kernel, simulate
 
@@ -224,7 +225,7 @@ CONVERGENCE_WINDOW_S = 2.0e-3  # the first tenth of a period at 50 Hz: all conta
 CONVERGENCE_SAMPLE_S = 1.0e-6
 
 
-def _touching_start_positions(dt_s: float, eta_sep: float) -> np.ndarray:
+def _touching_start_positions(dt_s: float, eta_sep: float, switch: str = "ramp") -> np.ndarray:
     """Positions of the paper's touching start at common times k * 1 us.
 
     Samples fall on the first step at or after their nominal time; a first-order
@@ -232,7 +233,7 @@ def _touching_start_positions(dt_s: float, eta_sep: float) -> np.ndarray:
     the comparison does not see the sampling jitter (up to dt * v).
     """
     scene = Scene().replace(
-        contact={"eta_sep": eta_sep},
+        contact={"eta_sep": eta_sep, "switch": switch},
         integration={"integrator": "verlet", "dt_s": dt_s, "periods": 1,
                      "duration_s": CONVERGENCE_WINDOW_S},
         observables={"trajectory_windows": [[0, 1]], "trajectory_interval_s": CONVERGENCE_SAMPLE_S,
@@ -246,8 +247,8 @@ def _touching_start_positions(dt_s: float, eta_sep: float) -> np.ndarray:
     return ds.x.values[i] + ds.v.values[i] * (nominal - t[i])[:, None]
 
 
-def _successive_differences(eta_sep: float) -> list[float]:
-    xs = [_touching_start_positions(dt, eta_sep) for dt in CONVERGENCE_DT_S]
+def _successive_differences(eta_sep: float, switch: str = "ramp") -> list[float]:
+    xs = [_touching_start_positions(dt, eta_sep, switch) for dt in CONVERGENCE_DT_S]
     return [float(np.abs(a - b).max()) for a, b in zip(xs, xs[1:])]
 
 
@@ -260,22 +261,31 @@ def test_touching_start_converges_elastic_control():
     assert all(r > 3.0 for r in ratios), f"differences {diffs}, ratios {ratios} (second order: 4)"
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "verlet kernel with the hysteresis switch (reload_speed_m_s = 1e-4) stalls: successive "
-    "differences 1.4e-7, 5.9e-8, 5.6e-8 m for dt = 40, 20, 10, 5 ns (ratios 2.3, 1.06); "
-    "reload_speed 0 and 1e-2 m/s stall too. See the issue-6 report."))
 def test_touching_start_converges():
-    """The paper's touching initial state, first 2 ms: the positions at dt, dt/2,
-    dt/4, dt/8 must converge at least at first order.
+    """The paper's touching initial state, first 2 ms, with the default switch
+    (contact.switch = "ramp", w = 1e-3 m/s): the positions at dt, dt/2, dt/4,
+    dt/8 must converge at least at first order.
 
-    The switch is located to within a step, so the impulse of the 10 % force jump
-    is off by O(dt) per switch: first order (ratio 2 per halving) is the most one
-    can ask of a switched force; we demand 1.5 per halving. A rule that chatters,
-    or a threshold whose crossing depends on the step, gives ratios near 1.
+    eta is a continuous function of the half-step overlap rate, which is
+    first-order accurate in dt: first order (ratio 2 per halving) is what the
+    scheme gives; we demand 1.5 per halving. A rule that chatters, or a
+    threshold whose crossing depends on the step, gives ratios near 1.
+    Measured: differences 1.03e-7, 4.37e-8, 2.16e-8 m, ratios 2.34, 2.03.
     """
     diffs = _successive_differences(0.9)
     ratios = [a / b for a, b in zip(diffs, diffs[1:])]
     assert all(r > 1.5 for r in ratios), f"differences {diffs}, ratios {ratios}"
+
+
+def test_touching_start_hysteresis_does_not_converge():
+    """Why the ramp is the default: the per-contact hysteresis (switch =
+    "hysteresis", reload_speed_m_s = 1e-4) makes step-dependent decisions and
+    stalls. Measured: differences 1.38e-7, 5.91e-8, 5.59e-8 m, ratios 2.34,
+    1.06. If this starts to converge, the hysteresis has changed: revisit the
+    Contact docstring."""
+    diffs = _successive_differences(0.9, "hysteresis")
+    ratios = [a / b for a, b in zip(diffs, diffs[1:])]
+    assert min(ratios) < 1.3, f"differences {diffs}, ratios {ratios}"
 
 
 @pytest.mark.skipif(not EVENT_EXISTS, reason="src/granpipe/kernels/event.py does not exist yet")
@@ -289,6 +299,44 @@ def test_event_agrees_with_verlet_on_touching_start():
     coarse, _ = run_kernel(base.replace(integration={"integrator": "verlet", "dt_s": 4.0e-8, **window}), progress=False)
     spread = np.abs(coarse.x - ref.x).max()
     assert np.abs(fast.x - ref.x).max() <= max(spread, 1.0e-9)
+
+
+# --- the ramp's cost in one isolated collision -----------------------------------
+
+RAMP_CASES = [
+    # integrator settings, partner, approach speed v [m/s], band width w [m/s]
+    ({"integrator": "verlet", "dt_s": 2.0e-9}, "wall", 0.1, 0.01),
+    ({"integrator": "verlet", "dt_s": 2.0e-9}, "grain", 0.1, 0.01),
+    ({"integrator": "event", "contact_steps": 128}, "wall", 0.1, 0.01),
+    ({"integrator": "event", "contact_steps": 128}, "grain", 0.1, 0.01),    # integrated: w/v > 1/128
+    ({"integrator": "event", "contact_steps": 32}, "grain", 1.0, 0.03),     # closed form: w/v <= 1/32
+]
+
+
+@pytest.mark.parametrize("integration, partner, speed, width", RAMP_CASES)
+def test_ramp_collision_energy_ratio(integration, partner, speed, width):
+    """With the ramp of width w > 0 an isolated collision at approach speed v
+    returns the kinetic-energy ratio eta_sep + C (w/v)^2 + O((w/v)^4),
+    C = (1 - eta_sep)/4 + eta_sep J/2 (granpipe.kernels.event.ramp_collision_coefficients;
+    (1 - eta_sep)/12 to first order in 1 - eta_sep, 0.2 % off at 0.9).
+
+    w/v = 0.1 and 0.03 make the correction 8.4e-5 and 7.5e-6, far above the
+    integrators' own error here (verlet dt = 2 ns: ~1e-10; event, 128 steps:
+    ~1e-8; the closed-form pair: rounding), and the next order is negligible
+    (a DOP853 solution at rtol 1e-13 matches C (w/v)^2 to 2e-8 relative at
+    w/v = 0.1). Measured correction / predicted: verlet 1.00008, 1.00009;
+    event 0.99984, 0.99984; closed form 1 - 4e-12.
+    """
+    eta = 0.9
+    c_exact, _ = ramp_collision_coefficients(eta)
+    assert abs(c_exact / ((1.0 - eta) / 12.0) - 1.0) < 0.01
+    report = collide(partner, speed, integration=integration, eta_sep=eta, switch_width_m_s=width)
+    predicted = c_exact * (width / speed) ** 2
+    measured = report.kinetic_energy_ratio.measured - eta
+    assert abs(measured / predicted - 1.0) < 1.0e-3, (measured, predicted)
+    # the exact law (width 0) gives eta_sep itself, within the integrator's error
+    exact = collide(partner, speed, integration=integration, eta_sep=eta)
+    assert abs(exact.kinetic_energy_ratio.measured - eta) < 1.0e-3 * predicted
 
 
 # --- elastic chain between static walls: bounded energy --------------------------
@@ -319,9 +367,10 @@ def test_elastic_static_walls_energy_bounded_short(integrator):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("integrator", INTEGRATORS)
+@pytest.mark.parametrize("integrator", ["event"])
 def test_elastic_static_walls_energy_bounded_1e4_periods(integrator):
-    """The issue's case: 10^4 periods (200 s at 50 Hz; ~2e9 verlet steps, minutes)."""
+    """The issue's case: 10^4 periods (200 s at 50 Hz). The event integrator only:
+    verlet would take 2e10 steps (~10 min); its bound is tested over 200 periods above."""
     _check_elastic_energy_bounded(_elastic_scene(integrator, 10_000))
 
 

@@ -9,6 +9,14 @@ A wall moving at constant speed u is the scene's sinusoidal wall at a drive
 of 0.1 Hz met at its zero crossing (A = u / omega): over a contact of ~50 us
 its speed departs from u by u (omega t)^2 / 2 < 1e-12 u, far below every
 tolerance, and the collision exercises the moving-wall code of the kernel.
+
+The switch of eta is the paper's exact law by default: ``switch_width_m_s = 0``
+(contact.switch = "ramp" at width 0, a discontinuous sign switch, which the
+event integrator locates exactly at overlap rate 0), so that the closed forms
+are exact. A caller may pass a width w > 0 to measure what the scene default
+ramp costs in one collision; the closed-form values stay those of the exact
+law, and the kinetic-energy ratio then exceeds eta_sep by
+C (w / v)^2 (granpipe.kernels.event.ramp_collision_coefficients).
 """
 
 from __future__ import annotations
@@ -58,13 +66,14 @@ class CollisionReport:
 
 def collision_scene(partner: str, speed_m_s: float, wall_speed_m_s: float = 0.0,
                     integration: dict | None = None, grains: dict | None = None,
-                    eta_sep: float = 0.9) -> Scene:
+                    eta_sep: float = 0.9, switch_width_m_s: float = 0.0) -> Scene:
     """The scene of one collision at approach speed ``speed_m_s`` [m/s].
 
     wall: one grain touching the left wall at t = 0, approaching it at
     ``speed_m_s`` relative to the wall, which moves towards the grain at
     ``wall_speed_m_s``. grain: two grains touching at t = 0 in the middle of a
     long tube with static walls, approaching each other at ``speed_m_s``.
+    ``switch_width_m_s``: the ramp's band width [m/s], 0 (default) for the exact law.
     """
     if partner not in PARTNERS:
         raise SceneError(f"partner = {partner!r}: must be one of {', '.join(PARTNERS)}")
@@ -78,7 +87,7 @@ def collision_scene(partner: str, speed_m_s: float, wall_speed_m_s: float = 0.0,
     base = {
         "grains": grains,
         "tube": {"length_m": length},
-        "contact": {"eta_sep": eta_sep},
+        "contact": {"eta_sep": eta_sep, "switch": "ramp", "switch_width_m_s": switch_width_m_s},
         "observables": {"energy": False, "impacts": False, "episodes": True},
     }
     if partner == "wall":
@@ -103,9 +112,14 @@ def collision_scene(partner: str, speed_m_s: float, wall_speed_m_s: float = 0.0,
 
 def collide(partner: str = "wall", speed_m_s: float = 1.0, wall_speed_m_s: float = 0.0,
             integration: dict | None = None, grains: dict | None = None,
-            eta_sep: float = 0.9) -> CollisionReport:
-    """Run one collision and compare it with the closed-form Hertz results."""
-    scene = collision_scene(partner, speed_m_s, wall_speed_m_s, integration, grains, eta_sep)
+            eta_sep: float = 0.9, switch_width_m_s: float = 0.0) -> CollisionReport:
+    """Run one collision and compare it with the closed-form Hertz results.
+
+    ``switch_width_m_s`` is the width of the ramp of eta [m/s]; the default 0 is
+    the paper's exact law, the one the closed forms hold for (module docstring).
+    """
+    scene = collision_scene(partner, speed_m_s, wall_speed_m_s, integration, grains, eta_sep,
+                            switch_width_m_s)
     arr, wall_s = run_kernel(scene, progress=False)
     if arr.cnt[L.CN_EPISODES] != 1:
         raise RuntimeError(f"expected one contact episode, the run recorded {arr.cnt[L.CN_EPISODES]}")

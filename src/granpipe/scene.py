@@ -12,6 +12,7 @@ grains         N, diameter_m, density_kg_m3, youngs_modulus_Pa, poisson_ratio
 tube           phi (filling fraction N d / L) or length_m
 drive          Gamma (A (2 pi f)^2 / g) or amplitude_m; frequency_Hz
 contact        eta_sep (energy returned / stored, 1 = elastic),
+               switch (ramp | hysteresis), switch_width_m_s,
                reload_speed_m_s (see :class:`Contact`)
 effects        dissipation, wall_motion, gravity, gravity_m_s2
 integration    integrator (verlet | event), dt_s, contact_steps,
@@ -35,6 +36,7 @@ from typing import Any, Mapping
 import yaml
 
 INTEGRATORS = ("verlet", "event")
+SWITCH_RULES = ("ramp", "hysteresis")
 
 
 class SceneError(ValueError):
@@ -155,25 +157,56 @@ class Contact:
     """Hertz normal contact with asymmetric dissipation.
 
     F = eta k delta^(3/2), eta = 1 while the overlap grows, eta_sep while it
-    shrinks. The switch is a state of each contact, not a per-step sign test:
-    compression turns into separation when the overlap rate first falls below
-    zero, and separation turns back into compression only once the overlap
-    rate exceeds ``reload_speed_m_s``. A plain sign test chatters where
-    neighbours hold the rate near zero (jammed chains). Known limitation: this
-    hysteresis still makes step-dependent decisions, and early trajectories of
-    the touching start do not converge as dt shrinks
-    (tests/test_hard_cases.py::test_touching_start_converges, a strict xfail);
-    a continuous one-sided ramp of eta over a rate band of 1e-3 m/s converged
-    at first order in a trial and is the planned replacement.
+    shrinks. How eta passes from one to the other is ``switch``:
+
+    ``"ramp"`` (default): eta is a continuous, symmetric function of the
+    overlap rate r over a band of width w = ``switch_width_m_s``,
+    eta(r) = (1 + eta_sep)/2 + (1 - eta_sep)/2 clip(2 r / w, -1, 1).
+    Why: the exact law switches discontinuously at r = 0, and in persistent
+    contacts (the paper's touching start, jammed chains) neighbours hold r
+    near zero, so any discrete switching decision (a sign test chatters; the
+    hysteresis below still decides per step) depends on the step, and early
+    trajectories do not converge as dt shrinks
+    (tests/test_hard_cases.py::test_touching_start_converges forced this:
+    Verlet successive-difference ratios ~1 with the hysteresis, ~2 with the
+    ramp at w = 1e-3 m/s). The band must be resolved by the step (w = 3e-4
+    m/s stalls at dt >= 5 ns in Verlet). Cost in one isolated collision at
+    approach speed v: the symmetric ramp leaves the impulse unchanged at first
+    order in w / v and returns more energy, a kinetic-energy ratio
+    eta_sep + C (w / v)^2 + O((w / v)^4), C = (1 - eta_sep)/4 + eta_sep J / 2,
+    J = 2/b - (a/b^2) ln(1/eta_sep), a = (1 + eta_sep)/2, b = (1 - eta_sep)/2,
+    i.e. C = (1 - eta_sep)/12 to first order in 1 - eta_sep (8.35e-3 at
+    eta_sep = 0.9; 8e-8 relative at v = 1 m/s, w = 1e-3 m/s); the duration
+    changes by (mu w / 2 F_max) [2 ln(1/eta_sep)/(1 - eta_sep) - 1 - 1/eta_sep]
+    (first order in w but of second order in 1 - eta_sep: -1.9e-3 mu w / F_max
+    at 0.9) plus O((w / v)^2)
+    (tests/test_hard_cases.py::test_ramp_collision_energy_ratio).
+    ``switch_width_m_s = 0`` is the exact discontinuous sign switch, the
+    paper's law, right for isolated collisions (:func:`granpipe.collide.collide`
+    uses it by default); the event integrator locates it exactly at r = 0
+    (its return to compression, which an isolated collision never makes,
+    waits for r > ``reload_speed_m_s``, so a contact held at r = 0 cannot
+    switch endlessly; verlet's is the plain sign test of the half-step rate).
+    Do not use width 0 for chains.
+
+    ``"hysteresis"`` (the earlier rule): a per-contact state; compression turns into separation
+    when r first falls below zero, and back only once r exceeds
+    ``reload_speed_m_s``. Does not chatter, but its decisions depend on the
+    step: the touching start does not converge as dt shrinks.
     """
 
     eta_sep: float = 0.9
+    switch: str = "ramp"
+    switch_width_m_s: float = 1.0e-3
     reload_speed_m_s: float = 1.0e-4
 
     def __post_init__(self) -> None:
         eta = _number("contact.eta_sep", self.eta_sep, "in (0, 1]")
         if not 0.0 < eta <= 1.0:
             _fail("contact.eta_sep", eta, "must lie in (0, 1]")
+        if self.switch not in SWITCH_RULES:
+            _fail("contact.switch", self.switch, f"must be one of {', '.join(SWITCH_RULES)}")
+        _non_negative("contact.switch_width_m_s", self.switch_width_m_s)
         _non_negative("contact.reload_speed_m_s", self.reload_speed_m_s)
 
 

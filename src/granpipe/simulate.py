@@ -119,6 +119,8 @@ def kernel_params(scene: Scene) -> np.ndarray:
     p[L.P_CONTACT_STEPS] = scene.integration.contact_steps
     p[L.P_END_TIME] = run_duration_s(scene)
     p[L.P_CLOSED_FORM] = 1.0 if scene.integration.closed_form_pairs else 0.0
+    p[L.P_SWITCH] = L.SWITCH_RAMP if scene.contact.switch == "ramp" else L.SWITCH_HYSTERESIS
+    p[L.P_SWITCH_WIDTH] = scene.contact.switch_width_m_s
     return p
 
 

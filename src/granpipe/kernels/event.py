@@ -33,10 +33,26 @@ Three regimes, chosen at every event:
   Starts (overlap 0), compression -> separation switches (rate 0), ends and
   reloads are located on the cubic Hermite interpolant of each step and the
   step is retaken to the event, so eta changes exactly there.
+* The ramp switch (contact.switch = "ramp", width w > 0): a contact is in
+  compression (eta = 1) above the rate w/2, in separation (eta_sep) below
+  -w/2, and in between in the band phase, where eta = eta(rate) is continuous;
+  band entries (rate w/2 down, -w/2 up) and exits (BAND_MARGIN w beyond an
+  edge) are located as events like the switch. A step with a contact in the
+  band is classic RK4 on (x, v) (the force depends on the rate), limited by
+  the band passage and the rate's relaxation constant (BAND_*). Closed-form
+  pairs carry the ramp's leading-order corrections to the exit speed and the
+  duration (:func:`ramp_collision_coefficients`) and are taken only when
+  w / u <= 1 / contact_steps: there the energy ratio is exact to ~1e-10 and
+  the duration to 5e-4 (w/u)^2 <= 5e-7 at 32 steps, within the integrated
+  contacts' own error (their time integrals of kinetic and elastic energy
+  keep the exact-law values, off by O(w/u) (1 - eta_sep)^2 of one contact's
+  share). Slower pairs are integrated. Width 0 is the exact sign switch.
 
 Energy integrals over a numerical step use the trapezoid rule with the
 endpoint-derivative correction (O(h^4)); dissipation is exact,
-(1 - eta) * 0.4 k (delta_0^2.5 - delta_1^2.5) over a separation step.
+(1 - eta) * 0.4 k (delta_0^2.5 - delta_1^2.5) over a separation step, and
+the same quadrature of (F_el - F)(-rate) over a band step (negative while the
+band compresses, F < F_el at rate > 0; positive net over a band passage).
 """
 
 import math
@@ -50,9 +66,9 @@ from granpipe.kernels.layout import (
     KS_TIME, NOT_FINITE, OK, ORDER_VIOLATED, OUTSIDE_TUBE, OVERLAP_TOO_LARGE, P_AMPLITUDE,
     P_CLOSED_FORM, P_CONTACT_STEPS, P_DROP_RATIO, P_END_TIME, P_ETA_SEP, P_FREQUENCY, P_GRAVITY,
     P_K_GRAIN, P_K_WALL, P_MASS, P_OMEGA, P_OVERLAP_LIMIT, P_RADIUS, P_RECORD_FROM,
-    P_RELOAD_SPEED, P_TRAJ_INTERVAL, P_X_LEFT0, P_X_RIGHT0, PA_DISSIPATED, PA_DURATION,
+    P_RELOAD_SPEED, P_SWITCH, P_SWITCH_WIDTH, P_TRAJ_INTERVAL, P_X_LEFT0, P_X_RIGHT0, PA_DISSIPATED, PA_DURATION,
     PA_ELASTIC_INT, PA_ENERGY_START, PA_KINETIC_INT, PA_WORK_LEFT, PA_WORK_RIGHT,
-    PHASE_COMPRESSION, PHASE_OPEN, PHASE_SEPARATION,
+    PHASE_BAND, PHASE_COMPRESSION, PHASE_OPEN, PHASE_SEPARATION, SWITCH_RAMP,
 )
 
 
@@ -81,6 +97,19 @@ STEPS_PER_PERIOD_MIN = 1000.0
 # error uniform, O(h_nom^4) in all, where geometric grading leaves O(h_nom^2.5).
 GRADE_ZONE = 0.1
 GRADE_POWER = 0.625
+
+# Ramp switch (contact.switch = "ramp", width w > 0): inside the band
+# |rate| <= w/2 the force depends on the rate, so a step there is classic RK4
+# on (x, v) instead of RKN4, limited to w / (BAND_STEPS |relative acceleration|)
+# (the band passage resolved) and to BAND_STIFF / lambda, lambda = (1 - eta_sep)
+# F_el / (mu w) the rate's relaxation constant inside the band (RK4 stays
+# accurate where the rate slides inside the band). A contact leaves the band
+# only once the rate is BAND_MARGIN w beyond its edge (eta there is already 1
+# or eta_sep, so that costs nothing), which keeps a located exit from
+# re-entering at once.
+BAND_STEPS = 4.0
+BAND_STIFF = 0.5
+BAND_MARGIN = 0.01
 
 EV_NONE = 0
 EV_START = 1
@@ -134,10 +163,11 @@ def _wall_offset(t, amp, om, wall_motion):
 
 
 @njit(cache=True)
-def _accelerations(x, off, cs, force, acc, m, radius, diameter, k_grain, k_wall, eta_eff, x_left0,
-                   x_right0, g):
+def _accelerations(x, vel, off, vw, cs, force, acc, m, radius, diameter, k_grain, k_wall, eta_eff,
+                   half_w, x_left0, x_right0, g):
     """Contact forces [N] of the non-open contacts and grain accelerations [m/s^2];
-    off is the walls' displacement [m] at the time of x."""
+    off, vw are the walls' displacement [m] and velocity [m/s] at the time of x, vel;
+    the velocities matter only in PHASE_BAND contacts (eta of the overlap rate)."""
     n = x.shape[0]
     for c in range(n + 1):
         f = 0.0
@@ -156,9 +186,74 @@ def _accelerations(x, off, cs, force, acc, m, radius, diameter, k_grain, k_wall,
                 f = k * d * math.sqrt(d)
                 if phase == PHASE_SEPARATION:
                     f *= eta_eff
+                elif phase == PHASE_BAND:
+                    if c == 0:
+                        r = vw - vel[0]
+                    elif c == n:
+                        r = vel[n - 1] - vw
+                    else:
+                        r = vel[c - 1] - vel[c]
+                    f *= _ramp_eta(r, eta_eff, half_w)
         force[c] = f
     for i in range(n):
         acc[i] = (force[i] - force[i + 1]) / m + g
+
+
+@njit(cache=True, inline="always")
+def _ramp_eta(rate, eta_eff, half_w):
+    """The ramp's eta at overlap rate [m/s]: (1 + eta)/2 + (1 - eta)/2 clip(rate / (w/2))."""
+    sw = min(max(rate / half_w, -1.0), 1.0)
+    return 0.5 * (1.0 + eta_eff) + 0.5 * (1.0 - eta_eff) * sw
+
+
+@njit(cache=True, inline="always")
+def _eta_and_slope(phase, rate, eta_eff, half_w):
+    """eta of a contact in a phase at overlap rate [m/s], and d eta / d rate [s/m]."""
+    if phase == PHASE_SEPARATION:
+        return eta_eff, 0.0
+    if phase == PHASE_BAND:
+        slope = 0.5 * (1.0 - eta_eff) / half_w if abs(rate) < half_w else 0.0
+        return _ramp_eta(rate, eta_eff, half_w), slope
+    return 1.0, 0.0
+
+
+@njit(cache=True, inline="always")
+def _relative_acceleration(c, n, acc, aw):
+    """d(overlap rate)/dt [m/s^2] of contact c from grain and wall accelerations."""
+    if c == 0:
+        return aw - acc[0]
+    if c == n:
+        return acc[n - 1] - aw
+    return acc[c - 1] - acc[c]
+
+
+@njit(cache=True)
+def ramp_collision_coefficients(eta_sep):
+    """(C, D) of an isolated collision under the ramp of width w at approach speed u.
+
+    Kinetic-energy ratio eta_sep + C (w/u)^2 + O((w/u)^4) and duration
+    tau_exact + D mu w / (2 F_max) + O((w/u)^2 tau), to leading order in w/u
+    (derivation: the force is ~F_max across the band; see
+    :class:`granpipe.scene.Contact`). C = (1 - eta)/4 + eta J / 2 with
+    J = int_-1^1 s ds / (a + b s) = 2/b - (a/b^2) ln(1/eta), a = (1 + eta)/2,
+    b = (1 - eta)/2; D = 2 ln(1/eta)/(1 - eta) - 1 - 1/eta. Checked against a
+    DOP853 solution at rtol 1e-13 (eta = 0.9, w/u = 0.1 to 0.003): C to 2e-8,
+    D to O(w/u), the duration residual -4.8e-4 (w/u)^2 tau.
+    """
+    eps = 1.0 - eta_sep
+    if eps <= 0.0:
+        return 0.0, 0.0
+    a = 0.5 * (1.0 + eta_sep)
+    b = 0.5 * eps
+    if b < 1.0e-3:
+        # series: the closed forms cancel catastrophically as eta -> 1
+        q = b / a
+        j = -(2.0 / 3.0) * q / a * (1.0 + 0.6 * q * q)
+        big_d = -eps * eps / 3.0 * (1.0 + 1.5 * eps)
+    else:
+        j = 2.0 / b - a / (b * b) * math.log(1.0 / eta_sep)
+        big_d = 2.0 * math.log(1.0 / eta_sep) / eps - 1.0 - 1.0 / eta_sep
+    return 0.25 * eps + 0.5 * eta_sep * j, big_d
 
 
 @njit(cache=True, inline="always")
@@ -309,7 +404,23 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
     k_wall = params[P_K_WALL]
     eta_eff = params[P_ETA_SEP] if dissipation else 1.0
     root_eta = math.sqrt(eta_eff)
-    reload = params[P_RELOAD_SPEED]
+    ramp = params[P_SWITCH] == SWITCH_RAMP
+    # the ramp's band [m/s]; without dissipation eta is 1 everywhere and there is none
+    width = params[P_SWITCH_WIDTH] if (dissipation and ramp) else 0.0
+    band = width > 0.0
+    half_w = 0.5 * width
+    band_exit = half_w + BAND_MARGIN * width
+    # compression ends where the rate falls to comp_exit: the band's upper edge, or 0
+    comp_exit = half_w
+    # separation turns back into the band at its lower edge (ramp), or into compression
+    # once the rate exceeds the reload speed (hysteresis, and the ramp at width 0: an
+    # isolated collision never turns back, so it is the exact sign switch there, and the
+    # guard keeps a contact whose rate the neighbours hold at 0 from an endless
+    # sequence of ever shorter switches, which the exact law would ask for)
+    reload = -half_w if band else params[P_RELOAD_SPEED]
+    # closed-form pairs under the ramp: leading-order corrections (ramp_collision_coefficients),
+    # taken only when w / u <= 1 / contact_steps (see the module docstring)
+    ramp_c, ramp_d = ramp_collision_coefficients(eta_eff) if band else (0.0, 0.0)
     amp = params[P_AMPLITUDE] if wall_motion else 0.0
     om = params[P_OMEGA]
     x_left0 = params[P_X_LEFT0]
@@ -337,6 +448,7 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
     cf_xcm = cf_end.copy()
     cf_vcm = cf_end.copy()
     cf_speed = cf_end.copy()
+    cf_ratio = cf_end.copy()            # kinetic-energy ratio of the pair's collision
     entry_scale = np.full(n + 1, -1.0)  # elastic duration at each contact's entry speed [s]
     cf_grain = np.full(n, -1, np.int64)  # contact of a grain's closed-form pair, or -1
     force = cs[:, 0].copy()
@@ -354,12 +466,16 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
     x1 = x.copy()
     v1 = x.copy()
     acc_end = x.copy()
+    vs = x.copy()                       # RK4 (band steps): stage velocities and accelerations
+    v2 = x.copy()
+    v3 = x.copy()
+    k4 = x.copy()
 
     t = ks[KS_TIME]
     # the walls at t, kept up to date: one sine per step where no wall is in contact
     w_off, w_vel, w_acc = _wall_offset(t, amp, om, wall_motion)
-    _accelerations(x, w_off, cs, force, k1, m, radius, diameter, k_grain, k_wall, eta_eff,
-                   x_left0, x_right0, g)
+    _accelerations(x, v, w_off, w_vel, cs, force, k1, m, radius, diameter, k_grain, k_wall, eta_eff,
+                   half_w, x_left0, x_right0, g)
 
     for p in range(period_from, period_to):
         t_period_end = min((p + 1) * period, t_stop)
@@ -391,6 +507,7 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
                     n_open += 1
             event_c = -1
             event_kind = EV_NONE
+            event_target = PHASE_OPEN
             t_new = horizon
             if n_open == 0:
                 # ---- free flight to the next contact, exactly ----
@@ -438,6 +555,7 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
                 vw = w_vel
                 aw = w_acc
                 walls_active = cs[0, CS_PHASE] != PHASE_OPEN or cs[n, CS_PHASE] != PHASE_OPEN
+                any_band = False
                 h = h_cap
                 for c in range(n + 1):
                     dl, rt = _overlap(c, n, x, v, radius, diameter, x_left0 + off, x_right0 + off, vw)
@@ -466,6 +584,15 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
                         to_zero = dpos / abs(rt)
                         if to_zero < GRADE_ZONE * scale:
                             hc *= max(min_fraction, (to_zero / (GRADE_ZONE * scale)) ** GRADE_POWER)
+                    if cs[c, CS_PHASE] == PHASE_BAND:
+                        # resolve the band passage and the rate's relaxation inside it (BAND_*)
+                        any_band = True
+                        racc = abs(_relative_acceleration(c, n, k1, aw))
+                        if racc > 0.0:
+                            hc = min(hc, width / (BAND_STEPS * racc))
+                        lam = (1.0 - eta_eff) * kc * dpos * math.sqrt(dpos) / (width * muc)
+                        if lam > 0.0:
+                            hc = min(hc, BAND_STIFF / lam)
                     h = min(h, hc)
                 if t + h < horizon:
                     t_new = t + h
@@ -474,33 +601,69 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
                     x0[i] = x[i]
                     v_start[i] = v[i]
                 for attempt in range(2):
-                    for i in range(n):
-                        if cf_grain[i] < 0:
-                            xs[i] = x0[i] + 0.5 * h * v_start[i] + 0.125 * h * h * k1[i]
-                        else:
-                            xs[i] = x0[i]
-                    off_half = 0.0
-                    if walls_active:
-                        off_half, _, _ = _wall_offset(t + 0.5 * h, amp, om, wall_motion)
-                    _accelerations(xs, off_half, cs, force_end, k2, m, radius, diameter, k_grain,
-                                   k_wall, eta_eff, x_left0, x_right0, g)
-                    off1, vw1, aw1 = _wall_offset(t_new, amp, om, wall_motion)
-                    for i in range(n):
-                        if cf_grain[i] < 0:
-                            xs[i] = x0[i] + h * v_start[i] + 0.5 * h * h * k2[i]
-                    _accelerations(xs, off1, cs, force_end, k3, m, radius, diameter, k_grain,
-                                   k_wall, eta_eff, x_left0, x_right0, g)
-                    for i in range(n):
-                        if cf_grain[i] < 0:
-                            x1[i] = x0[i] + h * v_start[i] + h * h / 6.0 * (k1[i] + 2.0 * k2[i])
-                            v1[i] = v_start[i] + h / 6.0 * (k1[i] + 4.0 * k2[i] + k3[i])
-                        else:
-                            x1[i] = x0[i]
-                            v1[i] = v_start[i]
+                    if any_band:
+                        # classic RK4 on (x, v): the force depends on the rate in the band
+                        off_half, vw_half, _ = _wall_offset(t + 0.5 * h, amp, om, wall_motion)
+                        for i in range(n):
+                            if cf_grain[i] < 0:
+                                xs[i] = x0[i] + 0.5 * h * v_start[i]
+                                vs[i] = v_start[i] + 0.5 * h * k1[i]
+                            else:
+                                xs[i] = x0[i]
+                                vs[i] = v_start[i]
+                        _accelerations(xs, vs, off_half, vw_half, cs, force_end, k2, m, radius,
+                                       diameter, k_grain, k_wall, eta_eff, half_w, x_left0, x_right0, g)
+                        for i in range(n):
+                            v2[i] = vs[i]
+                            if cf_grain[i] < 0:
+                                xs[i] = x0[i] + 0.5 * h * v2[i]
+                                vs[i] = v_start[i] + 0.5 * h * k2[i]
+                        _accelerations(xs, vs, off_half, vw_half, cs, force_end, k3, m, radius,
+                                       diameter, k_grain, k_wall, eta_eff, half_w, x_left0, x_right0, g)
+                        off1, vw1, aw1 = _wall_offset(t_new, amp, om, wall_motion)
+                        for i in range(n):
+                            v3[i] = vs[i]
+                            if cf_grain[i] < 0:
+                                xs[i] = x0[i] + h * v3[i]
+                                vs[i] = v_start[i] + h * k3[i]
+                        _accelerations(xs, vs, off1, vw1, cs, force_end, k4, m, radius,
+                                       diameter, k_grain, k_wall, eta_eff, half_w, x_left0, x_right0, g)
+                        for i in range(n):
+                            if cf_grain[i] < 0:
+                                x1[i] = x0[i] + h / 6.0 * (v_start[i] + 2.0 * v2[i] + 2.0 * v3[i] + vs[i])
+                                v1[i] = v_start[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+                            else:
+                                x1[i] = x0[i]
+                                v1[i] = v_start[i]
+                    else:
+                        for i in range(n):
+                            if cf_grain[i] < 0:
+                                xs[i] = x0[i] + 0.5 * h * v_start[i] + 0.125 * h * h * k1[i]
+                            else:
+                                xs[i] = x0[i]
+                        off_half = 0.0
+                        if walls_active:
+                            off_half, _, _ = _wall_offset(t + 0.5 * h, amp, om, wall_motion)
+                        _accelerations(xs, v_start, off_half, 0.0, cs, force_end, k2, m, radius,
+                                       diameter, k_grain, k_wall, eta_eff, half_w, x_left0, x_right0, g)
+                        off1, vw1, aw1 = _wall_offset(t_new, amp, om, wall_motion)
+                        for i in range(n):
+                            if cf_grain[i] < 0:
+                                xs[i] = x0[i] + h * v_start[i] + 0.5 * h * h * k2[i]
+                        _accelerations(xs, v_start, off1, vw1, cs, force_end, k3, m, radius,
+                                       diameter, k_grain, k_wall, eta_eff, half_w, x_left0, x_right0, g)
+                        for i in range(n):
+                            if cf_grain[i] < 0:
+                                x1[i] = x0[i] + h * v_start[i] + h * h / 6.0 * (k1[i] + 2.0 * k2[i])
+                                v1[i] = v_start[i] + h / 6.0 * (k1[i] + 4.0 * k2[i] + k3[i])
+                            else:
+                                x1[i] = x0[i]
+                                v1[i] = v_start[i]
                     cnt[CN_STEP] += 1
                     best = 2.0
                     best_c = -1
                     best_kind = EV_NONE
+                    best_target = PHASE_OPEN
                     for c in range(n + 1):
                         dl, rt = _overlap(c, n, x1, v1, radius, diameter, x_left0 + off1,
                                           x_right0 + off1, vw1)
@@ -520,6 +683,7 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
                         phase = cs[c, CS_PHASE]
                         th = 2.0
                         kind = EV_NONE
+                        target = PHASE_OPEN
                         if phase == PHASE_OPEN:
                             if dl > 0.0 or (r0[c] > 0.0 and rt < 0.0):
                                 th = _first_crossing(b0, b1, b2, b3, True)
@@ -527,38 +691,71 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
                                     th = 0.0
                                 kind = EV_START
                         elif phase == PHASE_COMPRESSION:
-                            if r0[c] <= 0.0:
+                            # rate * h is the cubic's derivative: the rate crosses comp_exit
+                            # where b1 - h comp_exit + 2 b2 th + 3 b3 th^2 does
+                            if r0[c] <= comp_exit:
                                 th = 0.0
-                            elif rt < 0.0 or b3 > 0.0:
-                                # rate * h is the cubic's derivative
-                                th = _first_crossing(b1, 2.0 * b2, 3.0 * b3, 0.0, False)
+                            elif rt < comp_exit or b3 > 0.0:
+                                th = _first_crossing(b1 - h * comp_exit, 2.0 * b2, 3.0 * b3, 0.0, False)
                             kind = EV_SWITCH
-                        elif d0[c] <= 0.0:
+                            target = PHASE_BAND if band else PHASE_SEPARATION
+                        elif d0[c] <= 0.0 and (phase == PHASE_SEPARATION or r0[c] <= 0.0):
+                            # (a band contact that has just started at overlap 0 is growing)
                             th = 0.0
                             kind = EV_END
                         else:
                             if dl <= 0.0 or (r0[c] < 0.0 and rt > 0.0):
                                 th = _first_crossing(b0, b1, b2, b3, False)
                                 kind = EV_END
-                            if dissipation and (rt > reload or b3 < 0.0):
-                                th_r = _first_crossing(b1 - h * reload, 2.0 * b2, 3.0 * b3, 0.0, True)
+                            if phase == PHASE_BAND:
+                                # leave the band once the rate is BAND_MARGIN w beyond an edge
+                                th_r = 2.0
+                                if r0[c] > band_exit:
+                                    th_r = 0.0
+                                elif rt > band_exit or b3 < 0.0:
+                                    th_r = _first_crossing(b1 - h * band_exit, 2.0 * b2, 3.0 * b3, 0.0,
+                                                           True)
                                 if th_r < th:
                                     th = th_r
                                     kind = EV_RELOAD
+                                    target = PHASE_COMPRESSION
+                                th_r = 2.0
+                                if r0[c] < -band_exit:
+                                    th_r = 0.0
+                                elif rt < -band_exit or b3 > 0.0:
+                                    th_r = _first_crossing(b1 + h * band_exit, 2.0 * b2, 3.0 * b3, 0.0,
+                                                           False)
+                                if th_r < th:
+                                    th = th_r
+                                    kind = EV_SWITCH
+                                    target = PHASE_SEPARATION
+                            elif dissipation:
+                                th_r = 2.0
+                                if band and r0[c] >= reload:
+                                    th_r = 0.0
+                                elif rt > reload or b3 < 0.0:
+                                    th_r = _first_crossing(b1 - h * reload, 2.0 * b2, 3.0 * b3, 0.0,
+                                                           True)
+                                if th_r < th:
+                                    th = th_r
+                                    kind = EV_RELOAD
+                                    target = PHASE_BAND if band else PHASE_COMPRESSION
                         if th < best:
                             best = th
                             best_c = c
                             best_kind = kind
+                            best_target = target
                     if best <= 1.0 and attempt == 0:
                         event_c = best_c
                         event_kind = best_kind
+                        event_target = best_target
                         t_new = t + best * h
                         h = t_new - t
                         continue
                     break
                 # energy integrals and recorders with the phases of the step
-                _accelerations(x1, off1, cs, force_end, acc_end, m, radius, diameter, k_grain,
-                               k_wall, eta_eff, x_left0, x_right0, g)
+                _accelerations(x1, v1, off1, vw1, cs, force_end, acc_end, m, radius, diameter, k_grain,
+                               k_wall, eta_eff, half_w, x_left0, x_right0, g)
                 for c in range(n + 1):
                     if cs[c, CS_PHASE] == PHASE_OPEN:
                         continue
@@ -603,15 +800,33 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
                         pe_1 += 0.4 * kc * db * db * sb
                         dpe_0 += kc * da * sa * r0[c]
                         dpe_1 += kc * db * sb * r1[c]
-                        eta_c = eta_eff if phase == PHASE_SEPARATION else 1.0
+                        eta_a, slope_a = _eta_and_slope(phase, r0[c], eta_eff, half_w)
+                        eta_b, slope_b = _eta_and_slope(phase, r1[c], eta_eff, half_w)
+                        # d eta / dt at both ends (nonzero only inside the ramp's band)
+                        deta_a = 0.0
+                        deta_b = 0.0
                         if phase == PHASE_SEPARATION:
                             diss += (1.0 - eta_eff) * 0.4 * kc * (da * da * sa - db * db * sb)
+                        elif phase == PHASE_BAND:
+                            # (F_el - F)(-rate) by the trapezoid with endpoint derivatives, O(h^5);
+                            # negative where the band compresses (F < F_el at rate > 0)
+                            deta_a = slope_a * _relative_acceleration(c, n, k1, aw)
+                            deta_b = slope_b * _relative_acceleration(c, n, acc_end, aw1)
+                            fe_a = kc * da * sa
+                            fe_b = kc * db * sb
+                            q_a = -(1.0 - eta_a) * fe_a * r0[c]
+                            q_b = -(1.0 - eta_b) * fe_b * r1[c]
+                            dq_a = (deta_a * fe_a * r0[c] - (1.0 - eta_a) * 1.5 * kc * sa * r0[c] * r0[c]
+                                    - (1.0 - eta_a) * fe_a * _relative_acceleration(c, n, k1, aw))
+                            dq_b = (deta_b * fe_b * r1[c] - (1.0 - eta_b) * 1.5 * kc * sb * r1[c] * r1[c]
+                                    - (1.0 - eta_b) * fe_b * _relative_acceleration(c, n, acc_end, aw1))
+                            diss += 0.5 * h * (q_a + q_b) + h * h / 12.0 * (dq_a - dq_b)
                         if c == 0 or c == n:
                             # wall power F v_w and its derivative, at both ends
-                            f_a = eta_c * kc * da * sa
-                            f_b = eta_c * kc * db * sb
-                            df_a = eta_c * 1.5 * kc * sa * r0[c]
-                            df_b = eta_c * 1.5 * kc * sb * r1[c]
+                            f_a = eta_a * kc * da * sa
+                            f_b = eta_b * kc * db * sb
+                            df_a = eta_a * 1.5 * kc * sa * r0[c] + deta_a * kc * da * sa
+                            df_b = eta_b * 1.5 * kc * sb * r1[c] + deta_b * kc * db * sb
                             p_a = f_a * vw
                             p_b = f_b * vw1
                             dp_a = df_a * vw + f_a * aw
@@ -652,11 +867,20 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
                 dl, rt = _overlap(c, n, x, v, radius, diameter, x_left0 + w_off, x_right0 + w_off, w_vel)
                 if event_kind == EV_START:
                     tau = -1.0
-                    if closed_form and 0 < c < n and rt > 0.0:
+                    # under the ramp, only pairs fast enough for the leading-order corrections
+                    if closed_form and 0 < c < n and rt > 0.0 and width * steps <= rt:
                         tau = _pair_window(c, t, x, v, cs, cf_grain, rt, m, radius, diameter, k_grain,
                                            k_wall, eta_eff, amp, om, x_left0, x_right0, g, amax, v0,
                                            overlap_limit, cf_horizon, wall_motion)
                     if tau > 0.0:
+                        cf_ratio[c] = eta_eff
+                        if band:
+                            # the ramp's leading-order corrections (ramp_collision_coefficients):
+                            # duration (shorter: D < 0, so the window proven above still holds)
+                            # and energy ratio
+                            dmax = (1.25 * mu_grain * rt * rt / k_grain) ** 0.4
+                            tau += ramp_d * mu_grain * width / (2.0 * k_grain * dmax * math.sqrt(dmax))
+                            cf_ratio[c] += ramp_c * (width / rt) ** 2
                         cf_end[c] = t + tau
                         cf_start[c] = t
                         cf_xcm[c] = 0.5 * (x[c - 1] + x[c])
@@ -665,16 +889,15 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
                         cf_grain[c - 1] = c
                         cf_grain[c] = c
                     else:
-                        cs[c, CS_PHASE] = PHASE_COMPRESSION
+                        # a slow start (grazing, touching) begins inside the ramp's band
+                        cs[c, CS_PHASE] = PHASE_BAND if band and rt <= half_w else PHASE_COMPRESSION
                         entry_scale[c] = -1.0
                         if rec_episodes:
                             rec.open_episode(cs, c, t, rt)
                         else:
                             cs[c, CS_ENTRY_SPEED] = rt
-                elif event_kind == EV_SWITCH:
-                    cs[c, CS_PHASE] = PHASE_SEPARATION
-                elif event_kind == EV_RELOAD:
-                    cs[c, CS_PHASE] = PHASE_COMPRESSION
+                elif event_kind == EV_SWITCH or event_kind == EV_RELOAD:
+                    cs[c, CS_PHASE] = event_target
                 else:
                     if rec_episodes:
                         # a contact that only touched (no overlap) is no episode, as in the reference
@@ -682,8 +905,8 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
                                           and cs[c, CS_MAX_OVERLAP] > 0.0, episodes, cnt, ft)
                     else:
                         cs[c, CS_PHASE] = PHASE_OPEN
-                _accelerations(x, w_off, cs, force, k1, m, radius, diameter, k_grain, k_wall, eta_eff,
-                               x_left0, x_right0, g)
+                _accelerations(x, v, w_off, w_vel, cs, force, k1, m, radius, diameter, k_grain, k_wall,
+                               eta_eff, half_w, x_left0, x_right0, g)
             for c in range(1, n):
                 if cf_end[c] <= t:
                     # ---- a closed-form pair leaves ----
@@ -694,8 +917,9 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
                     vcm = cf_vcm[c] + g * s
                     x[c - 1] = xcm - radius
                     x[c] = xcm + radius
-                    v[c - 1] = vcm - 0.5 * root_eta * u
-                    v[c] = vcm + 0.5 * root_eta * u
+                    restitution = math.sqrt(cf_ratio[c])
+                    v[c - 1] = vcm - 0.5 * restitution * u
+                    v[c] = vcm + 0.5 * restitution * u
                     k1[c - 1] = g
                     k1[c] = g
                     cf_grain[c - 1] = -1
@@ -712,12 +936,12 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
                         ke_cm = 0.5 * mass_pair * (w0 * w0 * s + w0 * g * s * s + g * g * s * s * s / 3.0)
                         per[p, PA_KINETIC_INT] += ke_cm + ke_rel
                         per[p, PA_ELASTIC_INT] += pe_comp + pe_sep
-                        per[p, PA_DISSIPATED] += (1.0 - eta_eff) * e_rel
+                        per[p, PA_DISSIPATED] += (1.0 - cf_ratio[c]) * e_rel
                     if rec_episodes:
                         rec.open_episode(cs, c, cf_start[c], u)
                         rec.follow_episode(cs, c, cf_start[c] + t_comp, k_grain * dmax * math.sqrt(dmax),
                                            dmax)
-                        rec.close_episode(cs, c, cf_end[c], root_eta * u,
+                        rec.close_episode(cs, c, cf_end[c], restitution * u,
                                           cf_start[c] >= record_from, episodes, cnt, ft)
                     cf_end[c] = math.inf
             if rec_trajectory and t >= record_from and rec.sample_due(ks, t):

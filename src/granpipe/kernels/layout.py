@@ -35,10 +35,16 @@ P_RECORD_FROM = 16       # time [s] before which episodes, peaks, samples are no
 P_CONTACT_STEPS = 17     # event integrator: steps per closed-form contact duration
 P_END_TIME = 18          # the run ends here [s] (periods / f unless integration.duration_s)
 P_CLOSED_FORM = 19       # event integrator: 1 to resolve isolated grain pairs in closed form
-NPARAM = 20
+P_SWITCH = 20            # eta switch rule: SWITCH_HYSTERESIS or SWITCH_RAMP (contact.switch)
+P_SWITCH_WIDTH = 21      # ramp: width w [m/s] of the overlap-rate band of eta (0: exact sign switch)
+NPARAM = 22
+
+# eta switch rules (params[P_SWITCH])
+SWITCH_HYSTERESIS = 0
+SWITCH_RAMP = 1
 
 # contact state: float64[C, NCS]
-CS_PHASE = 0             # 0 open (no overlap), 1 compression, 2 separation
+CS_PHASE = 0             # 0 open (no overlap), 1 compression, 2 separation, 3 ramp band
 CS_START = 1             # [s]
 CS_ENTRY_SPEED = 2       # overlap rate at start [m/s]
 CS_PEAK_FORCE = 3        # [N]
@@ -49,6 +55,7 @@ NCS = 6
 PHASE_OPEN = 0
 PHASE_COMPRESSION = 1
 PHASE_SEPARATION = 2
+PHASE_BAND = 3           # event integrator, ramp switch: overlap rate inside the band, eta(rate)
 
 # episodes: float64[E, NEP]
 EP_CONTACT = 0

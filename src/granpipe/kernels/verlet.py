@@ -9,6 +9,11 @@ Overlap rates [m/s] for the compression/separation switch use the half-step
 velocities, which are exactly (delta_{n+1} - delta_n) / dt for grain pairs:
 the switch is then located to O(dt), which costs O((dt / tau)^2) in
 restitution (tests/test_validation.py::test_wall_collision_matches_hertz).
+
+Switch rules (params[P_SWITCH], :class:`granpipe.scene.Contact`): the ramp
+is stateless, eta = (1 + eta_sep)/2 + (1 - eta_sep)/2 clip(2 rate / w, -1, 1)
+of the half-step rate (w = 0: the sign of the rate, eta = 1 at rate > 0,
+eta_sep at rate < 0); the hysteresis keeps a per-contact phase.
 """
 
 import math
@@ -20,9 +25,9 @@ from granpipe.kernels.layout import (
     CN_STATUS, CN_STEP, CS_PHASE, CS_START, KS_DISSIPATION, KS_ELASTIC, KS_KINETIC, KS_POWER_LEFT,
     KS_POWER_RIGHT, NOT_FINITE, OK, ORDER_VIOLATED, OUTSIDE_TUBE, OVERLAP_TOO_LARGE, P_AMPLITUDE,
     P_DROP_RATIO, P_DT, P_END_TIME, P_ETA_SEP, P_FREQUENCY, P_GRAVITY, P_K_GRAIN, P_K_WALL, P_MASS, P_OMEGA,
-    P_OVERLAP_LIMIT, P_RADIUS, P_RECORD_FROM, P_RELOAD_SPEED, P_TRAJ_INTERVAL, P_X_LEFT0,
+    P_OVERLAP_LIMIT, P_RADIUS, P_RECORD_FROM, P_RELOAD_SPEED, P_SWITCH, P_SWITCH_WIDTH, P_TRAJ_INTERVAL, P_X_LEFT0,
     P_X_RIGHT0, PA_DISSIPATED, PA_DURATION, PA_ELASTIC_INT, PA_ENERGY_START, PA_KINETIC_INT,
-    PA_WORK_LEFT, PA_WORK_RIGHT, PHASE_COMPRESSION, PHASE_OPEN, PHASE_SEPARATION,
+    PA_WORK_LEFT, PA_WORK_RIGHT, PHASE_COMPRESSION, PHASE_OPEN, PHASE_SEPARATION, SWITCH_RAMP,
 )
 
 
@@ -64,6 +69,10 @@ def _verlet_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, 
     k_wall = params[P_K_WALL]
     eta_sep = params[P_ETA_SEP]
     reload = params[P_RELOAD_SPEED]
+    ramp = params[P_SWITCH] == SWITCH_RAMP
+    half_width = 0.5 * params[P_SWITCH_WIDTH]
+    eta_mid = 0.5 * (1.0 + eta_sep)          # ramp: eta = eta_mid + eta_half * clip(rate / half_width)
+    eta_half = 0.5 * (1.0 - eta_sep)
     amp = params[P_AMPLITUDE]
     om = params[P_OMEGA]
     x_left0 = params[P_X_LEFT0]
@@ -146,16 +155,26 @@ def _verlet_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, 
                         if rec_episodes:
                             # the overlap crossed zero within the step: interpolate its start
                             rec.open_episode(cs, c, t - _crossing_lag(delta, rate, dt), rate)
-                    if dissipation:
-                        if phase == PHASE_COMPRESSION and rate < 0.0:
-                            phase = PHASE_SEPARATION
-                        elif phase == PHASE_SEPARATION and rate > reload:
-                            phase = PHASE_COMPRESSION
-                    cs[c, CS_PHASE] = phase
-                    if dissipation and phase == PHASE_SEPARATION:
-                        force[c] = eta_sep * f_el
+                    if dissipation and ramp:
+                        # continuous in the rate: no state, no step-dependent decision;
+                        # the phase only records the sign of the rate
+                        phase = PHASE_COMPRESSION if rate >= 0.0 else PHASE_SEPARATION
+                        if half_width > 0.0:
+                            sw = min(max(rate / half_width, -1.0), 1.0)
+                        else:
+                            sw = 1.0 if rate > 0.0 else (-1.0 if rate < 0.0 else 0.0)
+                        force[c] = (eta_mid + eta_half * sw) * f_el
                     else:
-                        force[c] = f_el
+                        if dissipation:
+                            if phase == PHASE_COMPRESSION and rate < 0.0:
+                                phase = PHASE_SEPARATION
+                            elif phase == PHASE_SEPARATION and rate > reload:
+                                phase = PHASE_COMPRESSION
+                        if dissipation and phase == PHASE_SEPARATION:
+                            force[c] = eta_sep * f_el
+                        else:
+                            force[c] = f_el
+                    cs[c, CS_PHASE] = phase
                     elastic[c] = f_el
                     elastic_energy += 0.4 * f_el * delta
                     if rec_episodes:
@@ -189,6 +208,10 @@ def _verlet_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, 
                 power_left = force[0] * v_wall
                 power_right = -force[n] * v_wall
                 dissipation_rate = 0.0
+                # (F_el - F)(-rate), an exact identity of the recorded forces. With the ramp
+                # it can be slightly negative inside the band while compressing (F < F_el
+                # at rate > 0: the overlap grows against less than the elastic force);
+                # the band's separating half more than makes up for it.
                 if dissipation:
                     for c in range(n + 1):
                         if force[c] < elastic[c]:
