@@ -16,19 +16,22 @@ scene:
     # The event integrator flies grains exactly between contacts and resolves
     # each contact with contact_steps steps of its closed-form duration. The
     # paper asks for the accuracy of dt = 1e-8 s; on the Fig. 8 ladder (single
-    # collisions, worst case) Verlet at 1e-8 s errs by 4.8e-6 (duration),
-    # 2.4e-9 (restitution), 2.0e-9 (peak overlap); event at 256 steps by
-    # 1.6e-9, 2.6e-10, 3.0e-9, while 64 steps (the package default) stays at
-    # ~1e-7. Hence 256; steady-state cost per 1000 periods on that ladder:
-    # 0.6 s at 64 steps, 0.9 s at 128 (256 was not on it).
+    # collisions, worst case) Verlet at 1e-8 s errs by 4.8e-6 on the duration
+    # (2.4e-9 restitution, 2.0e-9 peak overlap), while event at 128 steps
+    # stays within ~5e-9 of the closed form on all three (duration,
+    # restitution, peak overlap); 64 steps (the package default) stays at
+    # ~1e-7. Hence 128: 256 buys nothing visible and costs twice as much
+    # (steady state per 1000 periods on that ladder: 0.6 s at 64, 0.9 s at 128).
     integrator: event
-    contact_steps: 256
+    contact_steps: 128
     periods: 1000             # the paper: 500 to reach the steady state ...
     transient_periods: 500    # ... and 500 analysed (impacts recorded)
   observables:
     energy: true
     impacts: true
-    episodes: true    # contact durations (summaries, Fig. 4)
+    # contact episodes: most of a run file, and only Fig. 4 (and the contact
+    # durations of its summary) reads them, so its study asks for them
+    episodes: false
 
 # What summarize_run analyses, in periods [first, last).
 analysis:
@@ -62,6 +65,7 @@ studies:
       N: [5]
       f: [50]
     observables:
+      episodes: true                  # contact bars and durations
       trajectory_windows: [[999, 1000]]
       trajectory_interval_s: 5.0e-7   # ~100 samples per contact
   # Gamma ranges from a coarse scan: at f = 50 Hz, N = 5 leaves NRM near
@@ -115,10 +119,14 @@ figures:
   fig8_accuracy_cost: {}
 
 # Per job, for cluster profiles: runtime [min], mem_mb [MB]; simulate's
-# runtime is runtime_per_point times the points in its batch.
+# runtime is runtime_per_point times the points in its batch, rounded up.
+# Runtimes are about 5 times the slowest job of a full run at contact_steps
+# 256 (benchmarks/): a point took 1 to 2.5 s (a 40-point batch at most 100 s,
+# so 0.25 min per point), summarize at most 15 s, aggregate 31 s, accuracy
+# 122 s, a figure 10 s; every job's peak memory stayed under 350 MB.
 resources:
-  simulate: {runtime_per_point: 2, mem_mb: 2000}
-  summarize: {runtime: 10, mem_mb: 2000}
-  aggregate: {runtime: 10, mem_mb: 2000}
-  accuracy: {runtime: 60, mem_mb: 2000}
-  figure: {runtime: 10, mem_mb: 2000}
+  simulate: {runtime_per_point: 0.25, mem_mb: 2000}
+  summarize: {runtime: 2, mem_mb: 2000}
+  aggregate: {runtime: 3, mem_mb: 2000}
+  accuracy: {runtime: 10, mem_mb: 2000}
+  figure: {runtime: 1, mem_mb: 2000}

@@ -13,7 +13,7 @@ scene:
   observables:
     energy: true
     impacts: true
-    episodes: true
+    episodes: false   # Fig. 4's study asks for them
 
 analysis:
   window: [20, 40]
@@ -31,6 +31,7 @@ studies:
   fig4_collisions:
     grid: {Gamma: [20], phi: [0.5], N: [5], f: [50]}
     observables:
+      episodes: true
       trajectory_windows: [[39, 40]]
       trajectory_interval_s: 1.0e-6
   fig3_phase:

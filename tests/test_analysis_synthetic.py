@@ -120,6 +120,15 @@ def test_disordered_run_that_locks_in_the_middle():
     assert s["state_E_t_over_nE1"].values[final] == pytest.approx(1.0, rel=0.01)
     # the window mixes both: classified over 500 periods, 200 disordered
     assert s["impact_phase_resultant"].values.max() < 0.9 and s["mode"].item() == "NRM"
+    # the final state's scalars are its row of the state table, which a sweep keeps
+    assert s["final_state_mode_index"].item() == 1
+    assert (s["final_state_start"].item(), s["final_state_end"].item()) == (switch, 600)
+    assert s["final_state_E_t"].item() == s["state_E_t"].values[final]
+    assert s["final_state_E_t_over_N2"].item() == pytest.approx(s["final_state_E_t"].item() / 9)
+    np.testing.assert_allclose(s["final_state_mean_impact_phase"].values, list(LOCKED_PHASE.values()),
+                               atol=0.005)
+    assert (s["final_state_impact_phase_resultant"].values > 0.99).all()
+    np.testing.assert_allclose(s["final_state_impact_phase_lag"].values, [0.02, 0.02], atol=0.005)
     # a window inside the locked state sees no switch
     late = summarize_run(run, window=(350, 600), energy_window=(500, 600))
     assert not late["window_spans_switch"].item() and late["mode"].item() == "PRM"
@@ -179,3 +188,15 @@ def test_summary_carries_the_run_attributes_and_survives_netcdf(tmp_path):
     back = open_dataset(write_netcdf(s, tmp_path / "summary.nc"))
     assert back["mode"].item() == "CRM" and list(back["state_mode"].values) == list(s["state_mode"].values)
     assert bool(back["phase_locked"].values.all())
+
+
+def test_run_without_episodes_has_nan_contact_durations():
+    rng = np.random.default_rng(8)
+    scene = synthetic_scene(N=3, periods=200)
+    run = synthetic_run(scene, *locked_block(rng, 200, 3, scene))
+    run = run.drop_vars([name for name in run.data_vars if name.startswith("episode_")])
+    s = summarize_run(run, window=(50, 200), energy_window=(150, 200))
+    assert s["mode"].item() == "CRM"
+    for name in ("contact_episodes", "contact_duration_T", "contact_duration_ratio"):
+        assert np.isnan(s[name].values).all(), name
+    assert "no contact episodes" in s.attrs["contact_durations"]

@@ -81,7 +81,7 @@ TABLE: dict[str, Bad] = {
                      "integer >= 1", (("scene", "integration", "periods"), 0)),
     "transient>=periods": Bad({"integration": {"periods": 3, "transient_periods": 3}},
                               ("--periods", "3", "--transient", "3"), "integration.transient_periods",
-                              "< integration.periods", (("scene", "integration", "transient_periods"), 12)),
+                              "< integration.periods", (("scene", "integration", "transient_periods"), 100_000)),
     "unknown key": Bad({"grains": {"colour": "red"}}, None, "grains.colour", "allowed:",
                        (("scene", "grains", "colour"), "red")),
     "unknown section": Bad({"gravity": {"on": True}}, None, "scene", "allowed:"),

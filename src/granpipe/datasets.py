@@ -129,8 +129,20 @@ def _netcdf_attr(value):
     return value
 
 
+COMPRESSION = {"zlib": True, "complevel": 1, "shuffle": True}
+"""netCDF4 encoding of every data variable. Level 1 because higher levels buy
+almost nothing: on the full run's largest file (Gamma = 20, N = 5, 1e6
+trajectory samples and 1.3e4 episodes) levels 1 / 2 / 4 / 6 give 9.89 / 9.88 /
+9.76 / 9.76 MB against 25.2 MB uncompressed, written in 0.25 / 0.28 / 0.28 /
+0.31 s against 0.04 s; an N = 10 run of 9.5e4 episodes shrinks from 7.0 to
+5.1 MB at level 1 (0.11 s against 0.03 s). Shuffle groups the bytes of the
+floats by significance, which is what zlib can compress."""
+
+
 def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
-    """Write atomically: a temporary file in the target folder, then a rename."""
+    """Write atomically: a temporary file in the target folder, then a rename.
+    Every data variable is compressed (:data:`COMPRESSION`); coordinates are
+    left as they are, small and read whole."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     ds = ds.copy()
@@ -142,7 +154,8 @@ def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
     # after its creation lands inside the try and the file is removed.
     tmp = path.parent / f".{path.name}.{uuid.uuid4().hex}.tmp"
     try:
-        ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4")
+        ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4",
+                     encoding={name: dict(COMPRESSION) for name in ds.data_vars})
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -220,6 +233,23 @@ register("energy_window_spans_switch", (), "1", "the energy window overlaps more
 register("window_final_state", (), "1", "state holding the last period of the analysis window")
 register("final_state_n_resonant", (), "1", "n of the state the analysis window ended in")
 register("final_state_mode", (), "1", "mode of the state the analysis window ended in")
+_FINAL = "over the whole state holding the analysis window's last period"
+register("final_state_mode_index", (), "1", "mode index of the state the analysis window ended in",
+         "0 NRM, 1 PRM, 2 CRM; -1 for the start-up transient")
+register("final_state_start", (), "1", "first period of the state the analysis window ended in")
+register("final_state_end", (), "1", "period after the last of the state the analysis window ended in")
+register("final_state_mean_impact_phase", ("wall",), "1",
+         "circular mean phase of the period's largest impact, final state", f"{_FINAL}; in [0, 1)")
+register("final_state_impact_phase_resultant", ("wall",), "1",
+         "resultant length of the largest-impact phases, final state", f"{_FINAL}; 1 locked, ~0 disordered")
+register("final_state_impact_phase_lag", ("wall",), "1",
+         "mean impact phase after the wall's outermost position, final state", f"{_FINAL}; in [-0.5, 0.5)")
+register("final_state_E_t", (), "J", "time-averaged chain energy (kinetic plus elastic), final state", _FINAL)
+register("final_state_E_t_over_N2", (), "J", "E_t / N^2, final state", _FINAL)
+register("final_state_master_energy", (), "J", "master-equation energy n m v_g^2 / 2 at the final state's n",
+         f"{_FINAL}; NaN for the transient")
+register("final_state_E_t_over_nE1", (), "1", "E_t / (n E_1) of the final state",
+         f"{_FINAL}; NaN for n <= 0")
 register("state_start", ("state",), "1", "first period of the state")
 register("state_end", ("state",), "1", "period after the state's last")
 register("state_is_transient", ("state",), "1", "the state is the start-up transient")
@@ -227,7 +257,7 @@ register("segment_start", ("segment",), "1", "first period of the segment")
 register("segment_end", ("segment",), "1", "period after the segment's last")
 register("segment_state", ("segment",), "1", "state the segment belongs to")
 register("contact_episodes", ("contact_kind",), "1", "contact episodes with a positive entry speed",
-         "starting in the analysis window")
+         "starting in the analysis window; NaN (as all contact_*) for a run without recorded episodes")
 register("contact_entry_speed", ("contact_kind",), "m s-1", "median entry speed of the contacts")
 register("contact_duration_T", ("contact_kind",), "1", "median measured contact duration in periods T")
 register("contact_duration_theory_T", ("contact_kind",), "1",

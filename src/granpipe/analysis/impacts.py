@@ -65,6 +65,15 @@ def _median(values: np.ndarray) -> float:
     return float(np.median(values)) if values.size else float("nan")
 
 
+DURATION_VARIABLES = ("contact_episodes", "contact_entry_speed", "contact_duration_T",
+                      "contact_duration_theory_T", "contact_duration_elastic_T", "contact_duration_ratio")
+
+
+def unrecorded_duration_table() -> dict[str, np.ndarray]:
+    """The module table for a run without contact episodes: all NaN."""
+    return {name: np.full(len(CONTACT_KINDS), np.nan) for name in DURATION_VARIABLES}
+
+
 def duration_table(ds: xr.Dataset, scene, first_period: int, end_period: int) -> dict[str, np.ndarray]:
     """The module table's variables, each (contact_kind,)."""
     period_s = 1.0 / scene.drive.frequency_Hz

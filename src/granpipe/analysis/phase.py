@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
+from granpipe.analysis.sweep import final_state_view
 from granpipe.datasets import make_dataset
 
 WALLS = ("left", "right")
@@ -84,11 +85,14 @@ def fit_phase_vs_gamma(sweep: xr.Dataset, min_resultant: float = PHASE_FIT_MIN_R
 
     Uses ``mean_impact_phase`` unwrapped about the wall's extreme phase (so a
     left-wall phase of 0.02 counts as 1.02) at the points whose
-    ``impact_phase_resultant`` is at least ``min_resultant``. Outputs in the
-    module table; NaN where fewer than two (errors: three) points qualify.
+    ``impact_phase_resultant`` is at least ``min_resultant``; where the window
+    spans a state switch, both are the final state's
+    (:func:`granpipe.analysis.sweep.final_state_view`), as Fig. 3 plots them.
+    Outputs in the module table; NaN where fewer than two (errors: three)
+    points qualify.
     """
-    phase = sweep["mean_impact_phase"].transpose("Gamma", "phi", "N", "f", "wall")
-    resultant = sweep["impact_phase_resultant"].transpose("Gamma", "phi", "N", "f", "wall")
+    phase = final_state_view(sweep, "mean_impact_phase").transpose("Gamma", "phi", "N", "f", "wall")
+    resultant = final_state_view(sweep, "impact_phase_resultant").transpose("Gamma", "phi", "N", "f", "wall")
     gamma = sweep["Gamma"].values
     shape = phase.shape[1:]
     out = {name: np.full(shape, np.nan) for name in (
@@ -111,6 +115,7 @@ def fit_phase_vs_gamma(sweep: xr.Dataset, min_resultant: float = PHASE_FIT_MIN_R
         out["phase_fit_Gamma_max"][index] = gamma[use].max()
     coords = {name: sweep[name].values for name in ("phi", "N", "f", "wall")}
     attrs = {"phase_fit_min_resultant": min_resultant,
+             "phase_fit_points_note": "final-state phase where the analysis window spans a state switch",
              "phase_fit_note": "phase unwrapped about the wall's extreme phase "
                                f"({WALL_EXTREME_PHASE}) before fitting"}
     return make_dataset(out, coords, attrs)

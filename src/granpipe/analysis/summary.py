@@ -26,6 +26,14 @@ window_spans_switch                ()               1      the window overlaps m
 energy_window_spans_switch         ()               1      the energy window overlaps more than one state
 window_final_state                 ()               1      state holding the window's last period
 final_state_n_resonant / _mode     ()               1/-    n and mode of that state
+final_state_mode_index             ()               1      0 / 1 / 2 of that mode, -1 for the transient
+final_state_start, _end            ()               1      period range of that state
+final_state_mean_impact_phase      (wall)           1      circular mean phase over that state
+final_state_impact_phase_resultant (wall)           1      resultant length over that state
+final_state_impact_phase_lag       (wall)           1      mean phase minus the wall's extreme phase
+final_state_E_t, ..._over_N2       ()               J      energies over that state
+final_state_master_energy          ()               J      master equation at that state's n
+final_state_E_t_over_nE1           ()               1      E_t / (n E_1) over that state, NaN for n <= 0
 state_start, state_end             (state)          1      period range of each state
 state_is_transient                 (state)          1      the state is the start-up transient
 state_n_resonant, state_mode       (state)          1/-    n and mode (-1 / 'transient' for the transient)
@@ -36,8 +44,14 @@ state_E_t, state_E_t_over_N2, ...  (state)          J      energies over the sta
 segment_start, segment_end         (segment)        1      change-point segments (PELT, MSER)
 segment_state                      (segment)        1      state each segment belongs to
 segment_n_resonant, segment_*      (segment[,wall]) 1      each segment's classification and evidence
-contact_*                          (contact_kind)   -      durations per kind (see analysis.impacts)
+contact_*                          (contact_kind)   -      durations per kind (see analysis.impacts);
+                                                           NaN for a run without episodes
 =================================  ===============  =====  ===========================================
+
+The final_state_* variables describe the whole state holding the window's last
+period, not its overlap with the window: where ``window_spans_switch`` is set
+they, not the window values, say what the run is doing at its end (the figures
+show them there, :func:`granpipe.analysis.sweep.final_state_view`).
 
 Consecutive segments with the same n form one state: PELT may also cut where
 only the energy or the phase drifts, and those cuts stay visible as segments.
@@ -125,6 +139,11 @@ def summarize_run(ds: xr.Dataset, window=(500, 1000), energy_window=(900, 1000),
     ValueError naming the parameter and the run's length, and ``window`` must
     also lie where impacts were recorded. Outputs in the module table;
     attributes Gamma, phi, N, f and scene are copied from the run.
+
+    A run recorded without contact episodes (``observables.episodes: false``)
+    is summarised all the same: every ``contact_*`` variable is NaN
+    (``contact_episodes`` too, since zero would claim none happened) and the
+    attribute ``contact_durations`` says why.
     """
     scene = scene_of(ds)
     n_grains = scene.grains.N
@@ -164,6 +183,8 @@ def summarize_run(ds: xr.Dataset, window=(500, 1000), energy_window=(900, 1000),
         energy_window_spans_switch=_states_overlapping(state_edges, e0, e1) > 1,
         window_final_state=final_state, final_state_n_resonant=state_n[final_state],
         final_state_mode=state_mode[final_state],
+        final_state_mode_index=-1 if state_transient[final_state] else modes.MODES.index(state_mode[final_state]),
+        final_state_start=state_edges[final_state], final_state_end=state_edges[final_state + 1],
     )
 
     state_diag = [_wall_diagnostics(_classify_range(ds, int(a), int(b), n_grains))
@@ -184,6 +205,14 @@ def summarize_run(ds: xr.Dataset, window=(500, 1000), energy_window=(900, 1000),
         if name in ("master_energy", "E_t_over_nE1"):
             values = np.where(state_transient, np.nan, values)  # the transient has no n
         data[f"state_{name}"] = values
+    # the final state's row of the state table as scalars, which a sweep keeps
+    # (aggregate drops the state dimension): the values to show for a point
+    # whose window spans a switch
+    for name in ("mean_impact_phase", "impact_phase_resultant", "E_t", "E_t_over_N2",
+                 "master_energy", "E_t_over_nE1"):
+        data[f"final_state_{name}"] = data[f"state_{name}"][final_state]
+    data["final_state_impact_phase_lag"] = np.array(
+        [phase.phase_lag(p, w) for p, w in zip(data["final_state_mean_impact_phase"], phase.WALLS)])
 
     seg_diag = [_wall_diagnostics(c) for c in seg_class]
     data.update(
@@ -193,7 +222,9 @@ def summarize_run(ds: xr.Dataset, window=(500, 1000), energy_window=(900, 1000),
         segment_impact_count_regularity=np.array([d["count_regularity"] for d in seg_diag]),
         segment_impact_phase_resultant=np.array([d["resultant"] for d in seg_diag]),
     )
-    data.update(impacts.duration_table(ds, scene, w0, w1))
+    episodes_recorded = "episode_start" in ds
+    data.update(impacts.duration_table(ds, scene, w0, w1) if episodes_recorded
+                else impacts.unrecorded_duration_table())
 
     coords = {"wall": np.array(phase.WALLS), "state": np.arange(n_states),
               "segment": np.arange(len(segments.starts)), "contact_kind": np.array(impacts.CONTACT_KINDS)}
@@ -209,5 +240,7 @@ def summarize_run(ds: xr.Dataset, window=(500, 1000), energy_window=(900, 1000),
         "changepoint_min_segment_periods": min_segment_periods,
         "transient_method": "MSER on the chain energy of the first regime",
         "wall_extreme_phase": json.dumps(phase.WALL_EXTREME_PHASE),
+        "contact_durations": "from the run's contact episodes" if episodes_recorded
+                             else "not computed: the run recorded no contact episodes (observables.episodes)",
     }
     return make_dataset(data, coords, attrs)

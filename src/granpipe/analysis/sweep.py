@@ -7,6 +7,9 @@ summary supplies is NaN, never zero: integer and boolean variables become
 floating point for that, and string variables (``mode``, ``final_state_mode``)
 are the empty string there. CF attributes come from the registry, as for any
 granpipe dataset.
+
+:func:`final_state_view` reads a window variable of a sweep with the final
+state's value wherever the window spans a state switch: what a figure shows.
 """
 
 from __future__ import annotations
@@ -18,6 +21,33 @@ from granpipe import __version__
 from granpipe.datasets import cf_attrs
 
 SWEEP_DIMS = ("Gamma", "phi", "N", "f")
+
+FINAL_STATE_OF = {name: f"final_state_{name}" for name in (
+    "n_resonant", "mode", "mode_index", "mean_impact_phase", "impact_phase_resultant",
+    "impact_phase_lag", "E_t", "E_t_over_N2", "master_energy", "E_t_over_nE1")}
+"""Window variable -> the summary scalar of the state the window ended in."""
+
+
+def final_state_shown(sweep: xr.Dataset) -> xr.DataArray:
+    """True where the analysis window spans a state switch and ended in a
+    steady state: there a window value mixes states, and the final state's is
+    the one to show. False where no summary supplies the point."""
+    return (sweep["window_spans_switch"] == 1) & (sweep["final_state_n_resonant"] >= 0)
+
+
+def final_state_view(sweep: xr.Dataset, name: str) -> xr.DataArray:
+    """``sweep[name]``, with the final state's value where
+    :func:`final_state_shown`; the window value elsewhere. A sweep without
+    the switch variables (one built by hand) has nothing to substitute and is
+    read as it is."""
+    needed = ("window_spans_switch", "final_state_n_resonant", FINAL_STATE_OF[name])
+    if not all(var in sweep for var in needed):
+        return sweep[name]
+    values = xr.where(final_state_shown(sweep), sweep[FINAL_STATE_OF[name]], sweep[name], keep_attrs=True)
+    values.attrs = dict(sweep[name].attrs)
+    values.attrs["description"] = ("window value; where the window spans a state switch, "
+                                   "the value of the state it ended in")
+    return values.rename(name)
 
 
 def _point(summary: xr.Dataset) -> tuple[float, float, int, float]:

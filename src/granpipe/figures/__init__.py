@@ -15,6 +15,11 @@ from matplotlib.figure import Figure
 
 from granpipe.scene import Scene
 
+SWITCH_LABEL = "window spans a state switch: final state shown"
+"""Legend entry of the points drawn hollow (or cells hatched): their values
+are those of the state the analysis window ended in
+(granpipe.analysis.sweep.final_state_view)."""
+
 _ROMAN = (("X", 10), ("IX", 9), ("V", 5), ("IV", 4), ("I", 1))
 
 

@@ -1,10 +1,28 @@
-"""Fig. 2: grain centre positions x_i(t) over the last periods, one panel per Gamma."""
+"""Fig. 2: grain centre positions x_i(t) over the last periods, one panel per Gamma.
+
+Each panel is labelled with the state the run is in at the end of the
+analysis window (the periods shown), not with the window's classification:
+near a mode boundary the window can span a switch, and its classification of
+the mixed periods then says NRM over motion that is visibly locked.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
 from granpipe.figures import mode_label, new_figure
+
+
+def state_label(summary, n_grains):
+    """'mode III (PRM)' of the final state, on a second line 'since period p'
+    when the window spans a switch (the transient as final state falls back to the window)."""
+    n = int(summary["final_state_n_resonant"])
+    if n < 0:
+        return f"mode {mode_label(int(summary['n_resonant']), n_grains)} (window)"
+    label = f"mode {mode_label(n, n_grains)}"
+    if bool(summary["window_spans_switch"]):
+        label += f"\nfinal state, since period {int(summary['final_state_start'])}"
+    return label
 
 
 def plot(runs, summaries, periods=(995, 1000)):
@@ -25,8 +43,8 @@ def plot(runs, summaries, periods=(995, 1000)):
         for w in range(2):
             ax.plot(t[shown], 1e3 * run["wall_position"].values[shown, w], "k--", lw=0.8,
                     label="walls" if w == 0 else None)
-        n = int(summary["n_resonant"])
-        ax.set_title(f"$\\Gamma$ = {float(run.attrs['Gamma']):g}: mode {mode_label(n, int(run.attrs['N']))}")
+        ax.set_title(f"$\\Gamma$ = {float(run.attrs['Gamma']):g}: {state_label(summary, int(run.attrs['N']))}",
+                     fontsize="medium")
     for ax in axes.flat[len(runs):]:
         ax.set_visible(False)
     for ax in axes[-1]:

@@ -3,7 +3,8 @@
 Each simulated point is a cell coloured by its mode; the black lines are the
 mode boundaries (NRM | PRM solid, PRM | CRM dashed). Cells, not onset curves:
 at low frequency a mode can give way again as Gamma grows, and a boundary
-drawn as "first Gamma of the mode" would hide that.
+drawn as "first Gamma of the mode" would hide that. Where the analysis
+window spans a state switch the cell has the final state's mode, hatched.
 """
 
 from __future__ import annotations
@@ -12,12 +13,14 @@ import numpy as np
 from matplotlib.collections import LineCollection
 from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.lines import Line2D
-from matplotlib.patches import Patch
+from matplotlib.patches import Patch, Rectangle
 
-from granpipe.figures import new_figure
+from granpipe.analysis.sweep import final_state_shown, final_state_view
+from granpipe.figures import SWITCH_LABEL, new_figure
 
 MODES = ("NRM", "PRM", "CRM")
 COLOURS = ("0.85", "#9ecae1", "#fc9272")
+HATCH = "////"
 
 
 def cell_edges(centres):
@@ -49,12 +52,16 @@ def plot(sweep):
     cmap, norm = ListedColormap(COLOURS), BoundaryNorm([-0.5, 0.5, 1.5, 2.5], len(MODES))
     sizes = sweep["N"].values
     for ax, f in zip(axes[0], freqs):
-        index = sweep["mode_index"].sel(phi=phi, f=f).transpose("N", "Gamma").values
+        index = final_state_view(sweep, "mode_index").sel(phi=phi, f=f).transpose("N", "Gamma").values
+        final = final_state_shown(sweep).sel(phi=phi, f=f).transpose("N", "Gamma").values
         simulated = np.isfinite(index).any(axis=0)  # each frequency may have its own Gamma grid
-        gamma, index = sweep["Gamma"].values[simulated], index[:, simulated]
+        gamma, index, final = sweep["Gamma"].values[simulated], index[:, simulated], final[:, simulated]
         x_edges, y_edges = cell_edges(sizes), cell_edges(gamma)
         ax.pcolormesh(x_edges, y_edges, np.ma.masked_invalid(index).T, cmap=cmap, norm=norm,
                       edgecolors="white", linewidth=0.2)
+        for i, j in zip(*np.nonzero(final)):
+            ax.add_patch(Rectangle((x_edges[i], y_edges[j]), x_edges[i + 1] - x_edges[i],
+                                   y_edges[j + 1] - y_edges[j], fill=False, hatch=HATCH, lw=0, color="0.25"))
         for level, style in ((0.5, "solid"), (1.5, "dashed")):
             ax.add_collection(LineCollection(boundary_segments(index, x_edges, y_edges, level),
                                              colors="k", linestyles=style, linewidths=1.2))
@@ -64,8 +71,9 @@ def plot(sweep):
     axes[0, 0].set_ylabel(r"dimensionless acceleration $\Gamma = A(2\pi f)^2/g$")
     handles = [Patch(color=c, label=m) for c, m in zip(COLOURS, MODES)]
     handles += [Line2D([], [], color="k", label="boundary NRM | PRM"),
-                Line2D([], [], color="k", ls="--", label="boundary PRM | CRM")]
-    fig.legend(handles=handles, loc="outside lower center", ncols=len(handles))
+                Line2D([], [], color="k", ls="--", label="boundary PRM | CRM"),
+                Patch(facecolor="white", edgecolor="0.25", hatch=HATCH, lw=0, label=SWITCH_LABEL)]
+    fig.legend(handles=handles, loc="outside lower center", ncols=3)
     fig.suptitle(f"Resonant modes of chains of N grains, $\\phi$ = {phi:g}: non-resonant (NRM), "
                  "partial (PRM), complete (CRM)")
     return fig
