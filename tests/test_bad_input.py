@@ -214,10 +214,7 @@ def test_workflow_accepts_smoke_config(workflow_copy):
     assert proc.returncode == 0, proc.stderr[-2000:]
 
 
-WORKFLOW_GAPS = {
-    "analysis window beyond run": "the workflow does not check analysis.window against "
-                                  "scene.integration.periods (workflow/rules/common.smk or the schema)",
-}
+WORKFLOW_GAPS: dict[str, str] = {}  # cases the workflow does not catch yet, as strict xfails
 
 
 @pytest.mark.parametrize("case", [

@@ -134,6 +134,24 @@ def _point_scenes():
 
 POINT_SCENES = _point_scenes()
 
+
+def check_analysis_windows(scenes):
+    """Refuse, at parse time, analysis windows that leave the simulated run."""
+    for point, scene in scenes.items():
+        periods = scene["integration"]["periods"]
+        transient = scene["integration"]["transient_periods"]
+        for key in ("window", "energy_window"):
+            start, end = config["analysis"][key]
+            if not transient <= start < end <= periods:
+                raise ValueError(
+                    f"analysis.{key} = {[start, end]}: needs scene.integration."
+                    f"transient_periods = {transient} <= start < end <= "
+                    f"scene.integration.periods = {periods} (point {point})"
+                )
+
+
+check_analysis_windows(POINT_SCENES)
+
 BATCHES = {}
 for _point in sorted(POINT_SCENES):
     BATCHES.setdefault((scan_id(_point), bin_id(_point)), []).append(_point)
