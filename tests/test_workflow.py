@@ -65,6 +65,7 @@ class Workflow:
         for name in ("Snakefile", "matplotlibrc"):
             shutil.copy(REPO / name, root / name)
         shutil.copytree(REPO / "workflow", root / "workflow")
+        shutil.copytree(REPO / "profiles" / "default", root / "profiles" / "default")
         shutil.copytree(REPO / "src" / "granpipe", root / "src" / "granpipe",
                         ignore=shutil.ignore_patterns("__pycache__"))
         (root / "config").mkdir()
@@ -230,3 +231,69 @@ def test_smoke_config_runs_end_to_end(tmp_path):
     observables = json.loads(open_dataset(shared).attrs["scene"])["observables"]
     assert observables["trajectory_windows"] == [[38.0, 40.0], [39.0, 40.0]]
     assert observables["trajectory_interval_s"] == 1.0e-6
+
+
+def test_damaged_run_file_is_removed_and_rebuilt_never_read(done):
+    """A truncated point file makes its batch a job again; a sound batch stays done."""
+    runs = sorted((done.root / "results" / "runs").glob("*/*"))
+    damaged_batch, sound_batch = runs[0], runs[1]
+    (damaged_batch / "G20.nc").write_bytes(b"\x89HDF\r\n\x1a\n" + b"\0" * 64)  # cut-off HDF5
+    jobs = done.planned()
+    scan, bin_ = damaged_batch.parts[-2:]
+    assert jobs[("simulate", f"scan={scan}, bin={bin_}")] == 1
+    assert not damaged_batch.exists()
+    assert sound_batch.exists()
+    assert not any(rule == "simulate" and f"bin={sound_batch.name}" in where and sound_batch.parent.name in where
+                   for rule, where in jobs)
+
+
+def _job_pids(script: str) -> list[int]:
+    """PIDs of the processes running a Snakemake job script (from /proc)."""
+    pids = []
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            if script.encode() in cmdline.read_bytes():
+                pids.append(int(cmdline.parent.name))
+        except OSError:
+            continue
+    return pids
+
+
+@pytest.mark.parametrize("how", ["SIGINT to snakemake", "SIGTERM to the job"])
+def test_killed_job_leaves_no_output_and_only_it_reruns(how, tmp_path):
+    """A simulation job interrupted (Ctrl-C on snakemake, or SIGTERM to the job
+    itself; a SIGTERM to snakemake lets running jobs finish): nothing
+    half-written is left, and the next dry run plans that job again (that no
+    other job reruns is test_damaged_run_file_is_removed_and_rebuilt_never_read's
+    and the incremental tests' business)."""
+    import signal
+    import time
+
+    # a batch that runs for seconds (verlet, 100 periods), so that it can be hit
+    slow = {**TINY["scene"]["integration"], "dt_s": 1.0e-8, "periods": 100}
+    work = Workflow.create(tmp_path, {**TINY, "scene": {**TINY["scene"], "integration": slow}})
+    target = "results/runs/f50_N5_phi0.5/b020"
+    env = dict(os.environ, PYTHONPATH=str(work.root / "src"), NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    proc = subprocess.Popen([sys.executable, "-m", "snakemake", "--cores", "1", target], cwd=work.root, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    log = work.root / "results" / "logs" / "simulate" / "f50_N5_phi0.5" / "b020.log"
+    deadline = time.monotonic() + 120
+    while not log.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert proc.poll() is None, "the job ended before it could be killed"
+    if how == "SIGINT to snakemake":
+        proc.send_signal(signal.SIGINT)
+    else:
+        (pid,) = _job_pids("simulate.py") or [None]
+        assert pid, "no job process found"
+        os.kill(pid, signal.SIGTERM)
+    proc.wait(timeout=120)
+    output = proc.stdout.read().decode()
+    # Nothing half-written: a batch folder left behind holds only whole files.
+    for path in (work.root / target).glob("*"):
+        if path.name == ".snakemake_timestamp":  # Snakemake's own marker of a directory output
+            continue
+        assert path.suffix == ".nc" and not path.name.startswith("."), (path, output)
+    replan = work.snakemake("--dry-run", target)
+    assert "simulate" in replan.stdout + replan.stderr, output
+    assert "Nothing to be done" not in replan.stdout + replan.stderr

@@ -10,8 +10,12 @@
 import hashlib
 import math
 import os
+import shutil
+import sys
 from collections import namedtuple
 from pathlib import Path
+
+import netCDF4
 
 import granpipe
 from granpipe.scene import Scene
@@ -135,6 +139,39 @@ def _point_scenes():
 POINT_SCENES = _point_scenes()
 
 
+def remove_damaged_outputs(results="results"):
+    """Remove outputs holding an unreadable netCDF (truncated by a crash, or
+    corrupt) before the DAG is built, so Snakemake rebuilds them and no rule
+    ever reads them. A damaged point file takes its whole batch folder with it
+    (the folder is the job's output). Opening a header costs ~1 ms a file."""
+    root = Path(results)
+    damaged = []
+    for pattern, remove in (
+        ("runs/*/*/*.nc", "folder"),
+        ("summaries/*/*/*.nc", "folder"),
+        ("sweeps/*.nc", "file"),
+        ("accuracy/*.nc", "file"),
+    ):
+        for path in sorted(root.glob(pattern)):
+            try:
+                netCDF4.Dataset(path).close()
+            except OSError:
+                damaged.append((path, path.parent if remove == "folder" else path))
+    for path, output in damaged:
+        if output.is_dir():
+            shutil.rmtree(output, ignore_errors=True)
+        else:
+            output.unlink(missing_ok=True)
+        print(
+            f"granpipe: {path} is not a readable netCDF: removed {output}, "
+            "it will be rebuilt",
+            file=sys.stderr,
+        )
+
+
+remove_damaged_outputs()
+
+
 def check_analysis_windows(scenes):
     """Refuse, at parse time, analysis windows that leave the simulated run."""
     for point, scene in scenes.items():
@@ -215,8 +252,16 @@ def simulate_runtime(wildcards):
 
 
 def all_targets():
-    return [
+    """Every figure, and every run and summary: they are results too, so a
+    missing or removed one (see remove_damaged_outputs) is rebuilt."""
+    figures = [
         f"results/figures/{figure}.{ext}"
         for figure in FIGURES
         for ext in ("pdf", "png")
     ]
+    batches = [
+        f"results/{stage}/{scan}/{bin}"
+        for stage in ("runs", "summaries")
+        for scan, bin in sorted(BATCHES)
+    ]
+    return figures + batches
