@@ -19,6 +19,7 @@ import sys
 from collections import Counter
 from pathlib import Path
 
+import netCDF4
 import pytest
 import yaml
 
@@ -111,7 +112,11 @@ class Workflow:
         assert "Nothing to be done" not in out
         for line in re.findall(r"^\s+output: (.*)$", out, re.M):
             for path in (self.root / p.strip() for p in line.split(",")):
-                if path.suffix:
+                if path.suffix == ".nc":
+                    # a readable (empty) netCDF: the workflow removes unreadable ones
+                    path.parent.mkdir(parents=True, exist_ok=True)
+                    netCDF4.Dataset(path, "w").close()
+                elif path.suffix:
                     path.parent.mkdir(parents=True, exist_ok=True)
                     path.touch()
                 else:
