@@ -252,15 +252,29 @@ def test_damaged_run_file_is_removed_and_rebuilt_never_read(done):
                    for rule, where in jobs)
 
 
-def _job_pids(script: str) -> list[int]:
-    """PIDs of the processes running a Snakemake job script (from /proc)."""
+
+def test_leftover_temporary_file_is_removed_and_plans_nothing(done):
+    """A write killed before its rename (SIGKILL) leaves .<name>.nc.<uuid>.tmp:
+    the next run removes it, and the finished file beside it stays done."""
+    sweep = sorted((done.root / "results" / "sweeps").glob("*.nc"))[0]
+    before = done.planned()
+    leftover = sweep.parent / f".{sweep.name}.0123456789abcdef.tmp"
+    leftover.write_bytes(b"\x89HDF\r\n\x1a\n")
+    assert done.planned() == before
+    assert not leftover.exists()
+    assert sweep.exists()
+
+def _job_pids(root: Path, script: str) -> list[int]:
+    """PIDs of the processes running a Snakemake job script of the workflow in
+    root (from /proc; another workflow on this machine may run the same script)."""
     pids = []
     for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
         try:
-            if script.encode() in cmdline.read_bytes():
-                pids.append(int(cmdline.parent.name))
+            args = cmdline.read_bytes().split(b"\0")
         except OSError:
             continue
+        if any(arg.startswith(str(root).encode()) and arg.endswith(script.encode()) for arg in args):
+            pids.append(int(cmdline.parent.name))
     return pids
 
 
@@ -289,7 +303,7 @@ def test_killed_job_leaves_no_output_and_only_it_reruns(how, tmp_path):
     if how == "SIGINT to snakemake":
         proc.send_signal(signal.SIGINT)
     else:
-        (pid,) = _job_pids("simulate.py") or [None]
+        (pid,) = _job_pids(work.root, "simulate.py") or [None]
         assert pid, "no job process found"
         os.kill(pid, signal.SIGTERM)
     proc.wait(timeout=120)

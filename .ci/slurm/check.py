@@ -10,7 +10,8 @@ Proof that a job ran under SLURM: the executor names each job's SLURM log
 after its SLURM job id (.snakemake/slurm_logs/**/<id>.log, kept by
 slurm-keep-successful-logs), the log shows the Snakemake job that ran
 inside that allocation, and the id is one the executor reported as
-submitted. Rule logs that record SLURM_JOB_ID=<id> are checked as well.
+submitted; and every rule log records that id (SLURM_JOB_ID=<id>, written
+by granpipe.joblog).
 """
 
 import re
@@ -90,17 +91,20 @@ def check_ran_under_slurm(local, slurm):
         f"{len(set(ran.values()))} SLURM jobs ({len(submitted)} submitted)"
     )
 
+    # Every rule log starts with granpipe.joblog's header, which names the
+    # SLURM job the rule ran in: each must be one the executor submitted.
     rule_logs = sorted((slurm / "results" / "logs").rglob("*.log"))
-    recorded = {
-        log: re.findall(r"SLURM_JOB_ID=(\d+)", log.read_text()) for log in rule_logs
-    }
-    if any(recorded.values()):
-        wrong = [str(log) for log, ids in recorded.items() if not set(ids) & submitted]
-        if wrong:
-            fail(f"rule logs without a submitted SLURM_JOB_ID: {wrong[:5]}")
-        print(f"check.py: all {len(rule_logs)} rule logs record their SLURM_JOB_ID")
-    else:
-        print("check.py: rule logs do not record SLURM_JOB_ID; SLURM logs checked")
+    if not rule_logs:
+        fail(f"the SLURM run wrote no rule logs under {slurm / 'results' / 'logs'}")
+    wrong = [
+        str(log)
+        for log in rule_logs
+        if not set(re.findall(r"^SLURM_JOB_ID=(\d+)$", log.read_text(), re.MULTILINE))
+        & submitted
+    ]
+    if wrong:
+        fail(f"{len(wrong)} rule logs record no submitted SLURM_JOB_ID: {wrong[:5]}")
+    print(f"check.py: all {len(rule_logs)} rule logs record a submitted SLURM_JOB_ID")
 
 
 def without_timing(ds):

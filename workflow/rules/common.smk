@@ -143,7 +143,8 @@ def remove_damaged_outputs(results="results"):
     """Remove outputs holding an unreadable netCDF (truncated by a crash, or
     corrupt) before the DAG is built, so Snakemake rebuilds them and no rule
     ever reads them. A damaged point file takes its whole batch folder with it
-    (the folder is the job's output). Opening a header costs ~1 ms a file."""
+    (the folder is the job's output). Opening a header costs ~1 ms a file.
+    Also removes the temporary files of writes that were killed mid-way."""
     root = Path(results)
     damaged = []
     for pattern, remove in (
@@ -157,6 +158,11 @@ def remove_damaged_outputs(results="results"):
                 netCDF4.Dataset(path).close()
             except OSError:
                 damaged.append((path, path.parent if remove == "folder" else path))
+    # Temporary files of granpipe.datasets.write_netcdf that a killed job
+    # (SIGKILL, power loss) never renamed: no rule reads them, remove them.
+    for tmp in sorted(root.glob("**/.*.nc.*.tmp")):
+        tmp.unlink(missing_ok=True)
+        print(f"granpipe: removed {tmp}, left by an interrupted write", file=sys.stderr)
     for path, output in damaged:
         if output.is_dir():
             shutil.rmtree(output, ignore_errors=True)

@@ -1,10 +1,9 @@
 """Run the accuracy-vs-cost ladder (granpipe.accuracy) for Fig. 8."""
 
-import sys
-
 from granpipe.accuracy import accuracy_cost
 from granpipe.datasets import write_netcdf
+from granpipe.joblog import log_to
 
-sys.stderr = open(snakemake.log[0], "w")
+log_to(snakemake.log[0])
 
 write_netcdf(accuracy_cost(**snakemake.params.options), snakemake.output[0])

@@ -1,11 +1,10 @@
 """Render Fig. 3 (collision phase versus Gamma, with fits) from the phase sweep and its fit."""
 
-import sys
-
 from granpipe.datasets import open_dataset
 from granpipe.figures import fig3_phase, save
+from granpipe.joblog import log_to
 
-sys.stderr = open(snakemake.log[0], "w")
+log_to(snakemake.log[0])
 
 fig = fig3_phase.plot(open_dataset(snakemake.input.sweep), open_dataset(snakemake.input.fit),
                       **snakemake.params.options)

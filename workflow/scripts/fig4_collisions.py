@@ -1,11 +1,10 @@
 """Render Fig. 4 (collision close-ups) from its run."""
 
-import sys
-
 from granpipe.datasets import open_dataset
 from granpipe.figures import fig4_collisions, save
+from granpipe.joblog import log_to
 
-sys.stderr = open(snakemake.log[0], "w")
+log_to(snakemake.log[0])
 
 (run,) = snakemake.params.runs
 fig = fig4_collisions.plot(open_dataset(run), **snakemake.params.options)

@@ -1,10 +1,9 @@
 """Fit the mean collision phase against Gamma, per wall (Fig. 3's lines)."""
 
-import sys
-
 from granpipe.analysis import fit_phase_vs_gamma
 from granpipe.datasets import open_dataset, write_netcdf
+from granpipe.joblog import log_to
 
-sys.stderr = open(snakemake.log[0], "w")
+log_to(snakemake.log[0])
 
 write_netcdf(fit_phase_vs_gamma(open_dataset(snakemake.input[0])), snakemake.output[0])

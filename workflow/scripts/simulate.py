@@ -4,10 +4,11 @@ import sys
 from pathlib import Path
 
 from granpipe.datasets import write_netcdf
+from granpipe.joblog import log_to
 from granpipe.scene import Scene
 from granpipe.simulate import simulate
 
-sys.stderr = open(snakemake.log[0], "w")
+log_to(snakemake.log[0])
 
 folder = Path(snakemake.output[0])
 for name, scene in snakemake.params.scenes.items():

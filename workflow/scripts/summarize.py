@@ -1,12 +1,12 @@
 """Summarize each run of a batch (granpipe.analysis.summarize_run): one netCDF per point."""
 
-import sys
 from pathlib import Path
 
 from granpipe.analysis import summarize_run
 from granpipe.datasets import open_dataset, write_netcdf
+from granpipe.joblog import log_to
 
-sys.stderr = open(snakemake.log[0], "w")
+log_to(snakemake.log[0])
 
 runs, summaries = Path(snakemake.input[0]), Path(snakemake.output[0])
 for run in sorted(runs.glob("*.nc")):
