@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from granpipe import physics
-from granpipe.analysis import summarize_run
+from granpipe.analysis import steady, summarize_run
 from granpipe.analysis.energy import master_energy_J
 from granpipe.datasets import make_dataset
 from granpipe.scene import Scene
@@ -84,6 +84,39 @@ def test_locked_run_is_one_steady_state_after_the_ramp():
     np.testing.assert_allclose(s["mean_impact_phase"].values, [0.77, 0.27], atol=0.002)
     np.testing.assert_allclose(s["impact_phase_lag"].values, [0.02, 0.02], atol=0.002)
 
+
+
+def test_run_stationary_from_its_first_period_has_no_transient():
+    """A locked run whose energy settles onto its limit cycle at round-off
+    level (1e-14 of itself, as simulated locked runs do past a declared
+    transient): MSER alone cuts that decay; it shifts nothing, so no
+    transient and no window spanning a switch."""
+    rng = np.random.default_rng(11)
+    scene = synthetic_scene(N=3)
+    counts, phases, energy = locked_block(rng, 600, 3, scene, jitter=0.0)
+    decay = 1.0e-14 * np.exp(-np.arange(600) / 150.0) + 1.0e-16 * rng.standard_normal(600)
+    energy = master_energy_J(scene, 3) * (1.0 + decay)
+    assert steady.mser_truncation(energy / master_energy_J(scene, 1)) > 0  # what the rule guards against
+    s = summarize_run(synthetic_run(scene, counts, phases, energy), window=(100, 600),
+                      energy_window=(500, 600))
+    assert s["transient_end_period"].item() == 0
+    assert list(s["state_mode"].values) == ["CRM"]
+    assert not s["window_spans_switch"].item()
+
+
+def test_settled_truncation_keeps_a_real_start_up_shift():
+    rng = np.random.default_rng(12)
+    settled = 3.0 + 0.05 * rng.standard_normal(400)      # [E_1]
+    climbing = settled.copy()
+    climbing[:20] = np.linspace(0.0, 3.0, 20, endpoint=False)
+    assert 15 <= steady.settled_truncation(climbing) <= 20
+    assert steady.settled_truncation(settled) == 0
+    # a shift below TRANSIENT_MIN_SHIFT (0.2 E_1) is not a transient
+    small = settled.copy()
+    small[:40] -= 0.1
+    assert steady.settled_truncation(small) == 0
+    small[:40] -= 0.4
+    assert steady.settled_truncation(small) >= 35
 
 def test_disordered_run_is_nrm_without_switches():
     rng = np.random.default_rng(2)

@@ -19,6 +19,12 @@ Two well-kept methods, each where it fits:
   chain energy of the first regime: the truncation d <= half its length that
   minimises the standard error of the mean of what is left. The run starts
   from rest, so the energy of its first regime climbs before it settles.
+  MSER always returns some d, also on a series that is stationary from its
+  first period (a locked run whose energy repeats to round-off, 1e-16 of
+  itself, gets d anywhere up to half its length): d is kept only where the
+  truncated stretch's mean differs from the rest's by more than
+  TRANSIENT_MIN_SHIFT E_1 and by more than 3 standard errors of a d-period
+  mean, otherwise the first regime has no transient.
 
 Periods before ``integration.transient_periods`` (impacts unrecorded) are part
 of the transient by the scene's own declaration. The transient ends when the
@@ -48,6 +54,11 @@ periods of noise to be a state."""
 NOISE_FLOOR = 0.2
 """Smallest noise [feature units] the penalty assumes: locked runs have almost
 no jitter, and a penalty near zero would cut them at every wobble."""
+
+
+TRANSIENT_MIN_SHIFT = NOISE_FLOOR
+"""Smallest shift of the mean energy [E_1] that a start-up transient must
+remove to count as one: a fifth of what one more resonant grain adds."""
 
 
 @dataclass(frozen=True)
@@ -123,6 +134,9 @@ def mser_truncation(y: np.ndarray) -> int:
     n = y.size
     if n < 4:
         return 0
+    # centred, so that mean(y^2) - mean(y)^2 does not cancel: a locked run's
+    # energy varies by 1e-14 of itself, below the rounding of an uncentred y^2
+    y = y - y.mean()
     candidates = np.arange(n // 2 + 1)
     tail = y[::-1]
     count = np.arange(1, n + 1)
@@ -131,6 +145,18 @@ def mser_truncation(y: np.ndarray) -> int:
     var = (mean_sq - mean**2)[::-1]          # var(y[d:]) for d = 0..n-1
     stderr2 = var[candidates] / (n - candidates)
     return int(candidates[np.argmin(stderr2)])
+
+
+def settled_truncation(y: np.ndarray, min_shift: float = TRANSIENT_MIN_SHIFT) -> int:
+    """The MSER truncation of y (in units of E_1) where it removes a real
+    start-up shift, else 0 (see the module docstring)."""
+    y = np.asarray(y, dtype=float)
+    d = mser_truncation(y)
+    if d == 0:
+        return 0
+    head, rest = y[:d], y[d:]
+    shift = abs(head.mean() - rest.mean())
+    return d if shift > max(min_shift, 3.0 * rest.std() / np.sqrt(d)) else 0
 
 
 def detect_segments(ds: xr.Dataset, energy_scale_J: float, penalty_scale: float = PENALTY_SCALE,
@@ -144,8 +170,8 @@ def detect_segments(ds: xr.Dataset, energy_scale_J: float, penalty_scale: float 
     last = first + int(np.flatnonzero(finite)[-1]) + 1
     cuts = first + change_points(features[: last - first], penalty_scale, min_size)
     first_regime_end = int(cuts[0]) if cuts.size else last
-    energy = chain_energy_J(ds)[first:first_regime_end]
-    transient_end = first + mser_truncation(energy)
+    energy = chain_energy_J(ds)[first:first_regime_end] / energy_scale_J
+    transient_end = first + settled_truncation(energy)
     interior = [int(c) for c in cuts if c > transient_end]
     edges = [0] + ([transient_end] if transient_end > 0 else []) + interior + [periods]
     return Segments(bounds=np.array(edges, dtype=np.int64), transient_end=transient_end)
