@@ -16,12 +16,12 @@ scene:
     # The event integrator flies grains exactly between contacts and resolves
     # each contact with contact_steps steps of its closed-form duration. The
     # paper asks for the accuracy of dt = 1e-8 s; on the Fig. 8 ladder (single
-    # collisions, worst case) Verlet at 1e-8 s errs by 4.8e-6 on the duration
-    # (2.4e-9 restitution, 2.0e-9 peak overlap), while event at 128 steps
-    # stays within ~5e-9 of the closed form on all three (duration,
-    # restitution, peak overlap); 64 steps (the package default) stays at
-    # ~1e-7. Hence 128: 256 buys nothing visible and costs twice as much
-    # (steady state per 1000 periods on that ladder: 0.6 s at 64, 0.9 s at 128).
+    # collisions, worst of three cases) Verlet at 1e-8 s errs by 4.8e-6 on the
+    # duration, 2.4e-9 on the restitution and 2.0e-9 on the peak overlap;
+    # event errs by at most 5.9e-7 at 32 steps (the package default), 4.4e-8
+    # at 64 and 4.7e-9 at 128 (restitution 6.8e-10). Hence 128, the cheapest
+    # setting at least as accurate as dt = 1e-8 on every quantity; it costs
+    # about twice the default (benchmarks/bench_integrators.py).
     integrator: event
     contact_steps: 128
     periods: 1000             # the paper: 500 to reach the steady state ...
@@ -120,12 +120,13 @@ figures:
 
 # Per job, for cluster profiles: runtime [min], mem_mb [MB]; simulate's
 # runtime is runtime_per_point times the points in its batch, rounded up.
-# Runtimes are about 5 times the slowest job of a full run at contact_steps
-# 256 (benchmarks/): a point took 1 to 2.5 s (a 40-point batch at most 100 s,
-# so 0.25 min per point), summarize at most 15 s, aggregate 31 s, accuracy
-# 122 s, a figure 10 s; every job's peak memory stayed under 350 MB.
+# Runtimes are several times the slowest job of a full run on a loaded 2-core
+# machine (python benchmarks/workflow_split.py): the slowest points (N = 8-10
+# at 25 Hz, Gamma 20-30) took up to 40 s, an 11-point batch 270 s; summarize
+# at most 11 s, aggregate 32 s, accuracy 66 s, a figure 7 s; every job's peak
+# memory stayed under 450 MB.
 resources:
-  simulate: {runtime_per_point: 0.25, mem_mb: 2000}
+  simulate: {runtime_per_point: 1.0, mem_mb: 2000}
   summarize: {runtime: 2, mem_mb: 2000}
   aggregate: {runtime: 3, mem_mb: 2000}
   accuracy: {runtime: 10, mem_mb: 2000}

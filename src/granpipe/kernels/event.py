@@ -48,6 +48,10 @@ Three regimes, chosen at every event:
   keep the exact-law values, off by O(w/u) (1 - eta_sep)^2 of one contact's
   share). Slower pairs are integrated. Width 0 is the exact sign switch.
 
+Array-taking helpers are compiled without reference counting (``_nrt=False``,
+see the note above :func:`_follow_episode`): numba's atomic increments and
+decrements of every array argument cost more than the step's arithmetic.
+
 Energy integrals over a numerical step use the trapezoid rule with the
 endpoint-derivative correction (O(h^4)); dissipation is exact,
 (1 - eta) * 0.4 k (delta_0^2.5 - delta_1^2.5) over a separation step, and
@@ -59,6 +63,7 @@ import math
 
 import numpy as np
 from numba import njit
+from numba.core.cpu import CPUTargetOptions
 
 from granpipe.kernels import recorders as rec
 from granpipe.kernels.layout import (
@@ -118,6 +123,43 @@ EV_END = 3
 EV_RELOAD = 4
 
 
+# numba's own, undocumented switch of reference counting (numba 0.68 has it;
+# a release without it compiles the helpers with it on: slower, same results).
+NO_REFCOUNT = {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
+
+
+# Helpers that take arrays are compiled with _nrt=False, i.e. without numba's
+# reference counting: otherwise each call (and each body numba inlines) increfs
+# and decrefs every array argument with an atomic instruction, some 45 per step
+# at N = 5, which took over half the run time. They allocate nothing and keep
+# no reference past the call, so the caller's references suffice; LLVM still
+# inlines the small ones. These wrap the recorders the loop calls (the same
+# code, inlined here; the reference kernel keeps calling them directly).
+@njit(cache=True, **NO_REFCOUNT)
+def _follow_episode(cs, c, t, force, overlap):
+    rec.follow_episode(cs, c, t, force, overlap)
+
+
+@njit(cache=True, **NO_REFCOUNT)
+def _follow_wall_force(ps, w, t, force, drop_ratio, record, peaks, cnt, ft):
+    rec.follow_wall_force(ps, w, t, force, drop_ratio, record, peaks, cnt, ft)
+
+
+@njit(cache=True, **NO_REFCOUNT)
+def _open_episode(cs, c, start_s, entry_speed):
+    rec.open_episode(cs, c, start_s, entry_speed)
+
+
+@njit(cache=True, **NO_REFCOUNT)
+def _close_episode(cs, c, end_s, exit_speed, record, episodes, cnt, ft):
+    rec.close_episode(cs, c, end_s, exit_speed, record, episodes, cnt, ft)
+
+
+@njit(cache=True, **NO_REFCOUNT)
+def _sample_due(ks, t):
+    return rec.sample_due(ks, t)
+
+
 @njit(cache=True)
 def run_event(dissipation, wall_motion, gravity, rec_energy, rec_impacts, rec_episodes,
               rec_trajectory, params, x, v, a, cs, ks, per, period_from, period_to,
@@ -134,7 +176,7 @@ def run_event(dissipation, wall_motion, gravity, rec_energy, rec_impacts, rec_ep
                           episodes, ps, peaks, windows, traj, cnt, ft)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, **NO_REFCOUNT)
 def _overlap(c, n, x, v, radius, diameter, xl, xr, vw):
     """Overlap [m] and overlap rate [m/s] of contact c."""
     if c == 0:
@@ -162,13 +204,14 @@ def _wall_offset(t, amp, om, wall_motion):
     return 0.0, 0.0, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, **NO_REFCOUNT)
 def _accelerations(x, vel, off, vw, cs, force, acc, m, radius, diameter, k_grain, k_wall, eta_eff,
                    half_w, x_left0, x_right0, g):
     """Contact forces [N] of the non-open contacts and grain accelerations [m/s^2];
     off, vw are the walls' displacement [m] and velocity [m/s] at the time of x, vel;
     the velocities matter only in PHASE_BAND contacts (eta of the overlap rate)."""
     n = x.shape[0]
+    f_left = 0.0
     for c in range(n + 1):
         f = 0.0
         phase = cs[c, CS_PHASE]
@@ -195,8 +238,11 @@ def _accelerations(x, vel, off, vw, cs, force, acc, m, radius, diameter, k_grain
                         r = vel[c - 1] - vel[c]
                     f *= _ramp_eta(r, eta_eff, half_w)
         force[c] = f
-    for i in range(n):
-        acc[i] = (force[i] - force[i + 1]) / m + g
+        # from the force just computed, not reloaded from force[]: a vectorised reload
+        # of the scalar stores stalls on store forwarding
+        if c > 0:
+            acc[c - 1] = (f_left - f) / m + g
+        f_left = f
 
 
 @njit(cache=True, inline="always")
@@ -217,7 +263,7 @@ def _eta_and_slope(phase, rate, eta_eff, half_w):
     return 1.0, 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, **NO_REFCOUNT)
 def _relative_acceleration(c, n, acc, aw):
     """d(overlap rate)/dt [m/s^2] of contact c from grain and wall accelerations."""
     if c == 0:
@@ -846,10 +892,10 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
                 if rec_episodes:
                     for c in range(n + 1):
                         if cs[c, CS_PHASE] != PHASE_OPEN:
-                            rec.follow_episode(cs, c, t_new, force_end[c], d1[c])
+                            _follow_episode(cs, c, t_new, force_end[c], d1[c])
                 if rec_impacts:
-                    rec.follow_wall_force(ps, 0, t_new, force_end[0], drop, recording, peaks, cnt, ft)
-                    rec.follow_wall_force(ps, 1, t_new, force_end[n], drop, recording, peaks, cnt, ft)
+                    _follow_wall_force(ps, 0, t_new, force_end[0], drop, recording, peaks, cnt, ft)
+                    _follow_wall_force(ps, 1, t_new, force_end[n], drop, recording, peaks, cnt, ft)
                 for i in range(n):
                     x[i] = x1[i]
                     v[i] = v1[i]
@@ -893,7 +939,7 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
                         cs[c, CS_PHASE] = PHASE_BAND if band and rt <= half_w else PHASE_COMPRESSION
                         entry_scale[c] = -1.0
                         if rec_episodes:
-                            rec.open_episode(cs, c, t, rt)
+                            _open_episode(cs, c, t, rt)
                         else:
                             cs[c, CS_ENTRY_SPEED] = rt
                 elif event_kind == EV_SWITCH or event_kind == EV_RELOAD:
@@ -901,8 +947,8 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
                 else:
                     if rec_episodes:
                         # a contact that only touched (no overlap) is no episode, as in the reference
-                        rec.close_episode(cs, c, t, -rt, recording and cs[c, CS_START] >= record_from
-                                          and cs[c, CS_MAX_OVERLAP] > 0.0, episodes, cnt, ft)
+                        _close_episode(cs, c, t, -rt, recording and cs[c, CS_START] >= record_from
+                                       and cs[c, CS_MAX_OVERLAP] > 0.0, episodes, cnt, ft)
                     else:
                         cs[c, CS_PHASE] = PHASE_OPEN
                 _accelerations(x, v, w_off, w_vel, cs, force, k1, m, radius, diameter, k_grain, k_wall,
@@ -938,13 +984,13 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
                         per[p, PA_ELASTIC_INT] += pe_comp + pe_sep
                         per[p, PA_DISSIPATED] += (1.0 - cf_ratio[c]) * e_rel
                     if rec_episodes:
-                        rec.open_episode(cs, c, cf_start[c], u)
-                        rec.follow_episode(cs, c, cf_start[c] + t_comp, k_grain * dmax * math.sqrt(dmax),
-                                           dmax)
-                        rec.close_episode(cs, c, cf_end[c], restitution * u,
-                                          cf_start[c] >= record_from, episodes, cnt, ft)
+                        _open_episode(cs, c, cf_start[c], u)
+                        _follow_episode(cs, c, cf_start[c] + t_comp, k_grain * dmax * math.sqrt(dmax),
+                                        dmax)
+                        _close_episode(cs, c, cf_end[c], restitution * u,
+                                       cf_start[c] >= record_from, episodes, cnt, ft)
                     cf_end[c] = math.inf
-            if rec_trajectory and t >= record_from and rec.sample_due(ks, t):
+            if rec_trajectory and t >= record_from and _sample_due(ks, t):
                 rec.take_sample(t, x, v, x_left0 + w_off, x_right0 + w_off, force[0], force[n], traj,
                                 windows, interval, ks, cnt, ft)
             if cnt[CN_STATUS] != OK:
@@ -962,7 +1008,7 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
     return OK
 
 
-@njit(cache=True)
+@njit(cache=True, **NO_REFCOUNT)
 def _pair_window(c, t, x, v, cs, cf_grain, u, m, radius, diameter, k_grain, k_wall, eta_eff, amp,
                  om, x_left0, x_right0, g, amax, v0, overlap_limit, horizon, wall_motion):
     """Duration [s] of contact c = (c-1, c) if it can be resolved in closed form, else -1.
