@@ -4,12 +4,13 @@ Scene: N = 5, phi = 0.5, f = 50 Hz, Gamma = 20 (the defaults), 1000 periods for
 the event integrator. The Verlet reference (dt = 1e-8 s) runs fewer periods
 (``--reference-periods``, default 50) and its time is scaled to 1000 periods:
 its cost per period is the same in every state, 10^6 steps of equal work.
-Both are compiled by a short warm-up run first, so only integration is timed.
+Both are compiled by a short warm-up run first, so only integration is timed,
+and each runs ``--repeats`` times (default 3): the fastest run counts.
 
 Prints the time per 1000 periods of each, the event integrator's time per
 contact episode, and as the last line ``speedup: <ratio>``.
 
-    python benchmarks/bench_integrators.py [--periods 1000] [--reference-periods 50]
+    python benchmarks/bench_integrators.py [--periods 1000] [--reference-periods 50] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -21,17 +22,23 @@ from granpipe.scene import Scene
 from granpipe.simulate import run_kernel
 
 
-def timed(scene: Scene) -> tuple[float, int, int]:
-    """Wall time [s], contact episodes and numerical steps of a run (after a compiling warm-up)."""
+def timed(scene: Scene, repeats: int) -> tuple[float, int, int]:
+    """Wall time [s] (the fastest of ``repeats`` runs: on a shared machine the
+    others carry other processes' load), contact episodes and numerical steps
+    of a run, after a compiling warm-up."""
     run_kernel(scene.replace(integration={"periods": 2, "duration_s": None}), progress=False)
-    arr, wall_s = run_kernel(scene, progress=False)
-    return wall_s, int(arr.cnt[L.CN_EPISODES]), int(arr.cnt[L.CN_STEP])
+    times = []
+    for _ in range(repeats):
+        arr, wall_s = run_kernel(scene, progress=False)
+        times.append(wall_s)
+    return min(times), int(arr.cnt[L.CN_EPISODES]), int(arr.cnt[L.CN_STEP])
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--periods", type=int, default=1000)
     parser.add_argument("--reference-periods", type=int, default=50)
+    parser.add_argument("--repeats", type=int, default=3, help="runs of each, the fastest counts")
     parser.add_argument("--contact-steps", type=int, default=None,
                         help="event integrator's integration.contact_steps (default: the scene's)")
     args = parser.parse_args()
@@ -42,8 +49,8 @@ def main() -> None:
     event = base.replace(integration=event_integ)
     reference = base.replace(integration={"integrator": "verlet", "dt_s": 1e-8,
                                           "periods": args.reference_periods, "transient_periods": 0})
-    ev_s, ev_contacts, ev_steps = timed(event)
-    ref_s, _, _ = timed(reference)
+    ev_s, ev_contacts, ev_steps = timed(event, args.repeats)
+    ref_s, _, _ = timed(reference, args.repeats)
     ev_1000 = ev_s * 1000 / args.periods
     ref_1000 = ref_s * 1000 / args.reference_periods
     print(f"event  (contact_steps {event.integration.contact_steps}): {args.periods} periods in "

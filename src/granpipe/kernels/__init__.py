@@ -1,0 +1,51 @@
+"""numba kernels: integrators and recorders over arrays (see layout.py).
+
+numba keys a cached function by its own file's modification time, not by the
+files of the functions it calls or inlines: an edit of recorders.py would
+leave verlet.py's cached variants, with the old recorders compiled in, in
+use. So the cache lives in a folder named after a digest of every kernel
+source: any edit compiles afresh, and a checkout that leaves the sources as
+they were finds its cache again. The root is NUMBA_CACHE_DIR where set (the
+workflow sets results/.numba), else the user's cache folder
+($XDG_CACHE_HOME or ~/.cache)/granpipe/numba; where neither is writable,
+numba's own default applies.
+"""
+
+import hashlib
+import os
+from pathlib import Path
+
+from numba.core import config as _numba_config
+
+KERNEL_DIR = Path(__file__).parent
+
+
+def sources_digest(folder: Path = KERNEL_DIR) -> str:
+    """SHA-256 (16 hex digits) of the names and contents of folder's *.py files."""
+    digest = hashlib.sha256()
+    for path in sorted(folder.glob("*.py")):
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def cache_root(environ=os.environ) -> Path:
+    """Where compiled kernels are cached, before the sources' digest."""
+    if environ.get("NUMBA_CACHE_DIR"):
+        return Path(environ["NUMBA_CACHE_DIR"])
+    user_cache = environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(user_cache) / "granpipe" / "numba"
+
+
+def _use_cache_folder() -> None:
+    folder = cache_root() / f"kernels-{sources_digest()}"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return  # not writable: numba's own default
+    if os.access(folder, os.W_OK):
+        # read by numba when each @njit(cache=True) below is decorated
+        _numba_config.CACHE_DIR = str(folder)
+
+
+_use_cache_folder()

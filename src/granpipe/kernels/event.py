@@ -48,9 +48,10 @@ Three regimes, chosen at every event:
   keep the exact-law values, off by O(w/u) (1 - eta_sep)^2 of one contact's
   share). Slower pairs are integrated. Width 0 is the exact sign switch.
 
-Array-taking helpers are compiled without reference counting (``_nrt=False``,
-see the note above :func:`_follow_episode`): numba's atomic increments and
-decrements of every array argument cost more than the step's arithmetic.
+Array-taking helpers, here and in :mod:`granpipe.kernels.recorders`, are
+compiled without reference counting (``_nrt=False``, see the note on
+``recorders.NO_REFCOUNT``): numba's atomic increments and decrements of every
+array argument cost more than the step's arithmetic (over half the run time).
 
 Energy integrals over a numerical step use the trapezoid rule with the
 endpoint-derivative correction (O(h^4)); dissipation is exact,
@@ -63,9 +64,9 @@ import math
 
 import numpy as np
 from numba import njit
-from numba.core.cpu import CPUTargetOptions
 
 from granpipe.kernels import recorders as rec
+from granpipe.kernels.recorders import NO_REFCOUNT
 from granpipe.kernels.layout import (
     CN_EVENTS, CN_STATUS, CN_STEP, CS_ENTRY_SPEED, CS_MAX_OVERLAP, CS_PHASE, CS_START, KS_NEXT_SAMPLE,
     KS_TIME, NOT_FINITE, OK, ORDER_VIOLATED, OUTSIDE_TUBE, OVERLAP_TOO_LARGE, P_AMPLITUDE,
@@ -121,43 +122,6 @@ EV_START = 1
 EV_SWITCH = 2
 EV_END = 3
 EV_RELOAD = 4
-
-
-# numba's own, undocumented switch of reference counting (numba 0.68 has it;
-# a release without it compiles the helpers with it on: slower, same results).
-NO_REFCOUNT = {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
-
-
-# Helpers that take arrays are compiled with _nrt=False, i.e. without numba's
-# reference counting: otherwise each call (and each body numba inlines) increfs
-# and decrefs every array argument with an atomic instruction, some 45 per step
-# at N = 5, which took over half the run time. They allocate nothing and keep
-# no reference past the call, so the caller's references suffice; LLVM still
-# inlines the small ones. These wrap the recorders the loop calls (the same
-# code, inlined here; the reference kernel keeps calling them directly).
-@njit(cache=True, **NO_REFCOUNT)
-def _follow_episode(cs, c, t, force, overlap):
-    rec.follow_episode(cs, c, t, force, overlap)
-
-
-@njit(cache=True, **NO_REFCOUNT)
-def _follow_wall_force(ps, w, t, force, drop_ratio, record, peaks, cnt, ft):
-    rec.follow_wall_force(ps, w, t, force, drop_ratio, record, peaks, cnt, ft)
-
-
-@njit(cache=True, **NO_REFCOUNT)
-def _open_episode(cs, c, start_s, entry_speed):
-    rec.open_episode(cs, c, start_s, entry_speed)
-
-
-@njit(cache=True, **NO_REFCOUNT)
-def _close_episode(cs, c, end_s, exit_speed, record, episodes, cnt, ft):
-    rec.close_episode(cs, c, end_s, exit_speed, record, episodes, cnt, ft)
-
-
-@njit(cache=True, **NO_REFCOUNT)
-def _sample_due(ks, t):
-    return rec.sample_due(ks, t)
 
 
 @njit(cache=True)
@@ -892,10 +856,10 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
                 if rec_episodes:
                     for c in range(n + 1):
                         if cs[c, CS_PHASE] != PHASE_OPEN:
-                            _follow_episode(cs, c, t_new, force_end[c], d1[c])
+                            rec.follow_episode(cs, c, t_new, force_end[c], d1[c])
                 if rec_impacts:
-                    _follow_wall_force(ps, 0, t_new, force_end[0], drop, recording, peaks, cnt, ft)
-                    _follow_wall_force(ps, 1, t_new, force_end[n], drop, recording, peaks, cnt, ft)
+                    rec.follow_wall_force(ps, 0, t_new, force_end[0], drop, recording, peaks, cnt, ft)
+                    rec.follow_wall_force(ps, 1, t_new, force_end[n], drop, recording, peaks, cnt, ft)
                 for i in range(n):
                     x[i] = x1[i]
                     v[i] = v1[i]
@@ -939,7 +903,7 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
                         cs[c, CS_PHASE] = PHASE_BAND if band and rt <= half_w else PHASE_COMPRESSION
                         entry_scale[c] = -1.0
                         if rec_episodes:
-                            _open_episode(cs, c, t, rt)
+                            rec.open_episode(cs, c, t, rt)
                         else:
                             cs[c, CS_ENTRY_SPEED] = rt
                 elif event_kind == EV_SWITCH or event_kind == EV_RELOAD:
@@ -947,7 +911,7 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
                 else:
                     if rec_episodes:
                         # a contact that only touched (no overlap) is no episode, as in the reference
-                        _close_episode(cs, c, t, -rt, recording and cs[c, CS_START] >= record_from
+                        rec.close_episode(cs, c, t, -rt, recording and cs[c, CS_START] >= record_from
                                        and cs[c, CS_MAX_OVERLAP] > 0.0, episodes, cnt, ft)
                     else:
                         cs[c, CS_PHASE] = PHASE_OPEN
@@ -984,13 +948,13 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
                         per[p, PA_ELASTIC_INT] += pe_comp + pe_sep
                         per[p, PA_DISSIPATED] += (1.0 - cf_ratio[c]) * e_rel
                     if rec_episodes:
-                        _open_episode(cs, c, cf_start[c], u)
-                        _follow_episode(cs, c, cf_start[c] + t_comp, k_grain * dmax * math.sqrt(dmax),
+                        rec.open_episode(cs, c, cf_start[c], u)
+                        rec.follow_episode(cs, c, cf_start[c] + t_comp, k_grain * dmax * math.sqrt(dmax),
                                         dmax)
-                        _close_episode(cs, c, cf_end[c], restitution * u,
+                        rec.close_episode(cs, c, cf_end[c], restitution * u,
                                        cf_start[c] >= record_from, episodes, cnt, ft)
                     cf_end[c] = math.inf
-            if rec_trajectory and t >= record_from and _sample_due(ks, t):
+            if rec_trajectory and t >= record_from and rec.sample_due(ks, t):
                 rec.take_sample(t, x, v, x_left0 + w_off, x_right0 + w_off, force[0], force[n], traj,
                                 windows, interval, ks, cnt, ft)
             if cnt[CN_STATUS] != OK:

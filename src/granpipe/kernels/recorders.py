@@ -16,6 +16,7 @@ below half in between count as two.
 import math
 
 from numba import njit
+from numba.core.cpu import CPUTargetOptions
 
 from granpipe.kernels.layout import (
     CN_EPISODES, CN_FAULT_INDEX, CN_PEAKS, CN_SAMPLES, CN_STATUS, CN_WINDOW, CS_ENTRY_SPEED,
@@ -26,7 +27,18 @@ from granpipe.kernels.layout import (
 )
 
 
-@njit(cache=True, inline="always")
+# Kernel helpers that take arrays are compiled without numba's reference
+# counting (_nrt=False): otherwise every call, inlined or not, increfs and
+# decrefs each array argument with an atomic instruction, which cost more than
+# a step's arithmetic (two follow_wall_force calls a step took 70 of the
+# reference kernel's 107 ns). They allocate nothing and keep no reference past
+# the call, so the caller's references suffice; LLVM still inlines them.
+# _nrt is numba's own, undocumented switch (numba 0.68 has it); a release
+# without it compiles them with reference counting: slower, same results.
+NO_REFCOUNT = {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
+
+
+@njit(cache=True, **NO_REFCOUNT)
 def fail(cnt, ft, status, index, time_s, value):
     """Stop the run: remember what failed, where and when."""
     if cnt[CN_STATUS] == OK:
@@ -36,7 +48,7 @@ def fail(cnt, ft, status, index, time_s, value):
         ft[FT_VALUE] = value
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, **NO_REFCOUNT)
 def open_episode(cs, c, start_s, entry_speed):
     cs[c, CS_START] = start_s
     cs[c, CS_ENTRY_SPEED] = entry_speed
@@ -45,7 +57,7 @@ def open_episode(cs, c, start_s, entry_speed):
     cs[c, CS_MAX_OVERLAP] = 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, **NO_REFCOUNT)
 def follow_episode(cs, c, t, force, overlap):
     if force > cs[c, CS_PEAK_FORCE]:
         cs[c, CS_PEAK_FORCE] = force
@@ -54,7 +66,7 @@ def follow_episode(cs, c, t, force, overlap):
         cs[c, CS_MAX_OVERLAP] = overlap
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, **NO_REFCOUNT)
 def close_episode(cs, c, end_s, exit_speed, record, episodes, cnt, ft):
     """Write the finished episode of contact c (if recording) and mark it open."""
     cs[c, CS_PHASE] = PHASE_OPEN
@@ -75,7 +87,7 @@ def close_episode(cs, c, end_s, exit_speed, record, episodes, cnt, ft):
     cnt[CN_EPISODES] = k + 1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, **NO_REFCOUNT)
 def follow_wall_force(ps, w, t, force, drop_ratio, record, peaks, cnt, ft):
     """Feed one wall-force sample to the peak detector of wall w."""
     if ps[w, PS_TRACKING] > 0.0:
@@ -103,12 +115,12 @@ def follow_wall_force(ps, w, t, force, drop_ratio, record, peaks, cnt, ft):
             ps[w, PS_CAND_TIME] = t
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, **NO_REFCOUNT)
 def sample_due(ks, t):
     return t >= ks[KS_NEXT_SAMPLE]
 
 
-@njit(cache=True)
+@njit(cache=True, **NO_REFCOUNT)
 def take_sample(t, x, v, x_left, x_right, f_left, f_right, traj, windows, interval, ks, cnt, ft):
     """Store one trajectory row and schedule the next sample time."""
     s = cnt[CN_SAMPLES]
@@ -128,7 +140,7 @@ def take_sample(t, x, v, x_left, x_right, f_left, f_right, traj, windows, interv
     schedule_sample(ks[KS_NEXT_SAMPLE] + interval, windows, interval, ks, cnt)
 
 
-@njit(cache=True)
+@njit(cache=True, **NO_REFCOUNT)
 def schedule_sample(candidate, windows, interval, ks, cnt):
     """Next sample time at or after ``candidate`` inside a window [s]; inf if none."""
     w = cnt[CN_WINDOW]
