@@ -158,6 +158,70 @@ def test_statistics_agree_with_the_reference():
     assert abs(e_ev / e_ref - 1) < 0.01
 
 
+
+def _count_histogram(ds, start: int, end: int, wall: int, bins: int = 10) -> np.ndarray:
+    """Share of the periods [start, end) with 0, 1, ... impacts at a wall."""
+    return np.bincount(ds.impact_count.values[start:end, wall], minlength=bins)[:bins] / (end - start)
+
+
+def _locked_states(summary, min_periods: int = 50) -> dict[int, tuple[int, int, float, np.ndarray]]:
+    """{n: (start, end, E_t [J], mean phase per wall)} of the longest locked state of each n >= 1."""
+    states = {}
+    for k in range(summary.sizes["state"]):
+        n = int(summary.state_n_resonant.values[k])
+        start, end = int(summary.state_start.values[k]), int(summary.state_end.values[k])
+        if n >= 1 and end - start >= min_periods and (n not in states or end - start > states[n][1] - states[n][0]):
+            states[n] = (start, end, float(summary.state_E_t.values[k]),
+                         summary.state_mean_impact_phase.values[k])
+    return states
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("gamma, locked", [(15.0, False), (20.0, True), (35.0, True)])
+def test_vibrated_run_statistics_agree_with_the_reference(gamma, locked):
+    """The issue's comparison: N = 5, phi = 0.5, f = 50 Hz, 1000 periods (500
+    of transient), event at its default against Verlet at dt = 1e-8 s. The runs
+    are chaotic and switch states (at Gamma = 20 the reference visits n = 4, 0,
+    3, 0, 3; event n = 3, 0, 3), so states are compared, not trajectories:
+
+    * every locked state (n >= 1, >= 50 periods) that both runs visit: mean
+      energy within 1% (the issue's bound; measured <= 0.1%), mean phase of the
+      largest impact within 0.01 period (a locked phase spreads by ~0.03 a
+      period, so 50 periods leave a standard error <= 0.005), and the impact
+      count histogram within a total-variation distance of 0.15;
+    * a disordered run (Gamma = 15): the impact count histograms over periods
+      500-1000 within a total-variation distance of 0.15 (two samples of 500
+      correlated periods over ~5 counts differ by ~0.05-0.1 from sampling
+      alone), and the same mode.
+    """
+    from granpipe.analysis import summarize_run
+
+    base = Scene.from_dict({"drive": {"Gamma": gamma}, "observables": {"episodes": False},
+                            "integration": {"integrator": "verlet", "dt_s": 1.0e-8, "periods": 1000,
+                                            "transient_periods": 500}})
+    runs = {"verlet": simulate(base, progress=False),
+            "event": simulate(base.replace(integration={"integrator": "event"}), progress=False)}
+    summaries = {k: summarize_run(ds, window=(500, 1000), energy_window=(900, 1000)) for k, ds in runs.items()}
+    if not locked:
+        assert summaries["verlet"].mode.item() == summaries["event"].mode.item() == "NRM"
+        for wall in (0, 1):
+            tv = 0.5 * np.abs(_count_histogram(runs["verlet"], 500, 1000, wall)
+                              - _count_histogram(runs["event"], 500, 1000, wall)).sum()
+            assert tv < 0.15, f"wall {wall}: impact count histograms differ by {tv:.3f}"
+        return
+    states = {k: _locked_states(s) for k, s in summaries.items()}
+    common = sorted(set(states["verlet"]) & set(states["event"]))
+    assert common, f"no locked state in both runs: {states}"
+    for n in common:
+        (r0, r1, e_ref, ph_ref), (e0, e1, e_ev, ph_ev) = states["verlet"][n], states["event"][n]
+        assert abs(e_ev / e_ref - 1.0) < 0.01, f"n = {n}: energy {e_ev:.6e} J against {e_ref:.6e} J"
+        dphase = (ph_ev - ph_ref + 0.5) % 1.0 - 0.5
+        assert (np.abs(dphase) < 0.01).all(), f"n = {n}: mean phases {ph_ev} against {ph_ref}"
+        for wall in (0, 1):
+            tv = 0.5 * np.abs(_count_histogram(runs["verlet"], r0, r1, wall)
+                              - _count_histogram(runs["event"], e0, e1, wall)).sum()
+            assert tv < 0.15, f"n = {n}, wall {wall}: impact count histograms differ by {tv:.3f}"
+
 def test_accuracy_ladder_smoke():
     from granpipe.accuracy import accuracy_cost
 
