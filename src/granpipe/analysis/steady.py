@@ -20,8 +20,8 @@ Two well-kept methods, each where it fits:
   minimises the standard error of the mean of what is left. The run starts
   from rest, so the energy of its first regime climbs before it settles.
   MSER always returns some d, also on a series that is stationary from its
-  first period (a locked run whose energy repeats to round-off, 1e-16 of
-  itself, gets d anywhere up to half its length): d is kept only where the
+  first period (a locked run whose energy settles onto its limit cycle at
+  1e-14 of itself gets d up to half its length): d is kept only where the
   truncated stretch's mean differs from the rest's by more than
   TRANSIENT_MIN_SHIFT E_1 and by more than 3 standard errors of a d-period
   mean, otherwise the first regime has no transient.

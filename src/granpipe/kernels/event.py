@@ -912,7 +912,7 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
                     if rec_episodes:
                         # a contact that only touched (no overlap) is no episode, as in the reference
                         rec.close_episode(cs, c, t, -rt, recording and cs[c, CS_START] >= record_from
-                                       and cs[c, CS_MAX_OVERLAP] > 0.0, episodes, cnt, ft)
+                                          and cs[c, CS_MAX_OVERLAP] > 0.0, episodes, cnt, ft)
                     else:
                         cs[c, CS_PHASE] = PHASE_OPEN
                 _accelerations(x, v, w_off, w_vel, cs, force, k1, m, radius, diameter, k_grain, k_wall,
@@ -950,9 +950,9 @@ def _event_periods(dissipation, wall_motion, gravity, rec_energy, rec_impacts, r
                     if rec_episodes:
                         rec.open_episode(cs, c, cf_start[c], u)
                         rec.follow_episode(cs, c, cf_start[c] + t_comp, k_grain * dmax * math.sqrt(dmax),
-                                        dmax)
+                                           dmax)
                         rec.close_episode(cs, c, cf_end[c], restitution * u,
-                                       cf_start[c] >= record_from, episodes, cnt, ft)
+                                          cf_start[c] >= record_from, episodes, cnt, ft)
                     cf_end[c] = math.inf
             if rec_trajectory and t >= record_from and rec.sample_due(ks, t):
                 rec.take_sample(t, x, v, x_left0 + w_off, x_right0 + w_off, force[0], force[n], traj,
