@@ -11,7 +11,6 @@ rename, so an interrupted run never leaves a half-written file;
 from __future__ import annotations
 
 import os
-import uuid
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -21,6 +20,7 @@ import numpy as np
 import xarray as xr
 
 from granpipe import __version__
+from granpipe.tempfiles import temporary_path
 
 
 @dataclass(frozen=True)
@@ -152,7 +152,7 @@ def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
     ds.attrs["history"] = (history + "\n" if history else "") + f"{stamp} written by granpipe {__version__}"
     # The name is fixed before the file exists, so an interrupt at any moment
     # after its creation lands inside the try and the file is removed.
-    tmp = path.parent / f".{path.name}.{uuid.uuid4().hex}.tmp"
+    tmp = temporary_path(path)
     try:
         ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4",
                      encoding={name: dict(COMPRESSION) for name in ds.data_vars})

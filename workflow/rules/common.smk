@@ -18,6 +18,7 @@ from pathlib import Path
 import netCDF4
 
 import granpipe
+from granpipe.tempfiles import TEMPORARY_GLOB
 from granpipe.scene import Scene
 
 PACKAGE = Path(granpipe.__file__).parent
@@ -160,7 +161,7 @@ def remove_damaged_outputs(results="results"):
                 damaged.append((path, path.parent if remove == "folder" else path))
     # Temporary files of granpipe.datasets.write_netcdf that a killed job
     # (SIGKILL, power loss) never renamed: no rule reads them, remove them.
-    for tmp in sorted(root.glob("**/.*.nc.*.tmp")):
+    for tmp in sorted(root.glob(f"**/{TEMPORARY_GLOB}")):
         tmp.unlink(missing_ok=True)
         print(f"granpipe: removed {tmp}, left by an interrupted write", file=sys.stderr)
     for path, output in damaged:
