@@ -108,3 +108,21 @@ def test_a_run_in_its_transient_at_the_end_is_unresolved():
     s = summary_of(scene, LATE_SWITCH, seed=3)
     assert not run_outcome(s).resolved
     assert run_outcome(s, min_state_periods=20).label == "n3 3|3"
+
+
+def test_mode_probabilities_sum_fractions_by_mode(sweep):
+    from granpipe.analysis.states import mode_probabilities
+
+    p = mode_probabilities(sweep).sel(phi=0.5, N=3, f=50.0)
+    # N = 3: n = 2 is PRM, n = 3 CRM; Gamma 20: 2/8 PRM, 5/8 CRM, 1/8 unresolved
+    np.testing.assert_allclose(p.sel(Gamma=20.0).values, [0.0, 2 / 8, 5 / 8])
+    np.testing.assert_allclose(p.sel(Gamma=22.0).values, [1 / 8, 0.0, 7 / 8])
+    assert list(p["mode"].values) == ["NRM", "PRM", "CRM"]
+
+
+def test_n_probabilities_and_the_paper_protocol(sweep):
+    from granpipe.analysis.states import n_probabilities, paper_protocol_n
+
+    p = n_probabilities(sweep).sel(phi=0.5, N=3, f=50.0)
+    np.testing.assert_allclose(p.sel(Gamma=20.0).values, [0, 0, 2 / 8, 5 / 8])
+    np.testing.assert_array_equal(paper_protocol_n(sweep).sel(phi=0.5, N=3, f=50.0).values, [3, 3])

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from granpipe.analysis.states import aggregate_states
-from granpipe.figures import fig5_energy, fig9_hysteresis
-from test_analysis_states import LOCKED2, LOCKED3, summary_of
+from granpipe.figures import fig5_energy, fig6_phase_diagram_phi, fig7_phase_diagram_N, fig9_hysteresis
+from test_analysis_states import DISORDERED_RUN, LOCKED2, LOCKED3, summary_of
 from test_analysis_synthetic import synthetic_scene
 
 GAMMAS = (16.0, 18.0, 20.0, 22.0)
@@ -87,3 +87,38 @@ def test_fig5_renders_states_sweeps_and_the_paper_protocol(coexisting):
     # master equation: n = 1..N for each N (2 + 3 lines) in (a), one collapse curve in (b)
     assert sum(line.get_linestyle() == "--" for line in ax.get_lines()) == 5
     assert sum(line.get_linestyle() == "--" for line in fig.axes[1].get_lines()) == 1
+
+
+@pytest.fixture(scope="module")
+def diagram():
+    """N = 3 at f = 25 and 50 Hz over three Gammas: NRM (6 of 8), PRM (5 of 8, n = 2), CRM (all)."""
+    plans = {16.0: [DISORDERED_RUN] * 6 + [LOCKED2] * 2, 20.0: [LOCKED2] * 5 + [LOCKED3] * 3,
+             24.0: [LOCKED3] * 8}
+    summaries = []
+    for f in (25.0, 50.0):
+        for gamma, plan in plans.items():
+            scene = synthetic_scene(N=3, Gamma=gamma, f=f)
+            summaries += [summary_of(scene, b, seed=r + int(gamma), replica=r) for r, b in enumerate(plan)]
+    return aggregate_states(summaries)
+
+
+def test_fig7_cells_show_the_most_probable_mode_and_its_probability(diagram):
+    a = fig7_phase_diagram_N.panel_arrays(diagram, 0.5, 50.0)
+    np.testing.assert_array_equal(a["index"], [[0, 1, 2]])
+    np.testing.assert_allclose(a["probability"], [[6 / 8, 5 / 8, 1.0]])
+    np.testing.assert_allclose(a["resonant"], [[2 / 8, 1.0, 1.0]])
+    np.testing.assert_array_equal(a["states_found"], [[2, 2, 1]])
+    np.testing.assert_array_equal(a["paper_mode"], [[0, 1, 2]])
+    fig = fig7_phase_diagram_N.plot(diagram)
+    assert len(fig.axes) == 2
+    # per panel: one NRM | PRM edge (between Gamma 16 and 20) and one P(CRM) = 1/2 edge (20 | 24)
+    segments = [s for c in fig.axes[0].collections if hasattr(c, "get_segments") for s in c.get_segments()]
+    edges_y = sorted(round(s[0][1], 6) for s in segments)
+    assert edges_y == [18.0, 18.0, 22.0, 22.0]     # probabilities, then the paper's protocol
+
+
+def test_fig6_renders_the_most_probable_n(diagram):
+    states = diagram.sel(f=[50.0])
+    fig = fig6_phase_diagram_phi.plot(states)
+    texts = sorted(t.get_text() for t in fig.axes[0].texts)
+    assert texts == ["+", "+", "0", "II", "III"]

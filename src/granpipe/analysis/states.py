@@ -60,7 +60,7 @@ from typing import Iterable, Sequence
 import numpy as np
 import xarray as xr
 
-from granpipe.analysis.modes import LOCK_MIN_COUNT_REGULARITY
+from granpipe.analysis.modes import LOCK_MIN_COUNT_REGULARITY, MODES
 from granpipe.analysis.phase import WALLS, circular_mean_phase
 from granpipe.analysis.sweep import SWEEP_DIMS
 from granpipe.datasets import make_dataset
@@ -296,3 +296,37 @@ def _branches(by_point: dict, axes: dict, grid: tuple, labels: list[str]) -> dic
                 data["branch_n_resonant"][at] = outcome.n_resonant
                 data["branch_E_t_over_nE1"][at] = outcome.E_t_over_nE1
     return data
+
+
+def mode_probabilities(states: xr.Dataset) -> xr.DataArray:
+    """P(NRM), P(PRM), P(CRM) at each point: fractions of the replicas summed by mode.
+
+    Dims (Gamma, phi, N, f, mode); unresolved replicas count in the
+    denominator, so the three sum to 1 - unresolved_fraction.
+    """
+    n = states["attractor_n_resonant"]
+    chain = states["N"]
+    fraction = states["attractor_fraction"].fillna(0.0)
+    parts = [fraction.where(n == 0, 0.0), fraction.where((n > 0) & (n < chain), 0.0),
+             fraction.where(n >= chain, 0.0)]
+    p = xr.concat([part.sum("attractor") for part in parts], dim="mode")
+    p = p.where(states["replicas"] > 0)
+    return p.assign_coords(mode=list(MODES)).transpose(*SWEEP_DIMS, "mode").rename("mode_probability")
+
+
+def n_probabilities(states: xr.Dataset) -> xr.DataArray:
+    """P(n) at each point for n = 0 .. the largest N: fractions summed by n. Dims (..., n_resonant)."""
+    n = states["attractor_n_resonant"]
+    fraction = states["attractor_fraction"].fillna(0.0)
+    values = range(int(states["N"].max()) + 1)
+    p = xr.concat([fraction.where(n == k, 0.0).sum("attractor") for k in values], dim="n_resonant")
+    p = p.where(states["replicas"] > 0)
+    return p.assign_coords(n_resonant=list(values)).transpose(*SWEEP_DIMS, "n_resonant").rename("n_probability")
+
+
+def paper_protocol_n(states: xr.Dataset) -> xr.DataArray:
+    """n of the state replica 0 (the paper's start) ends in; NaN where it is unresolved."""
+    index = states["replica_attractor"].sel(replica=0)
+    n = states["attractor_n_resonant"].values
+    values = np.where(index.values >= 0, n[np.clip(index.values, 0, None)], np.nan)
+    return xr.DataArray(values, dims=index.dims, coords=index.coords).rename("paper_protocol_n")
