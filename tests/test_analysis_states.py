@@ -126,3 +126,9 @@ def test_n_probabilities_and_the_paper_protocol(sweep):
     p = n_probabilities(sweep).sel(phi=0.5, N=3, f=50.0)
     np.testing.assert_allclose(p.sel(Gamma=20.0).values, [0, 0, 2 / 8, 5 / 8])
     np.testing.assert_array_equal(paper_protocol_n(sweep).sel(phi=0.5, N=3, f=50.0).values, [3, 3])
+
+
+def test_the_count_rule_is_carried_beside_the_energy_rule(sweep):
+    p = at(sweep, 20.0)
+    np.testing.assert_array_equal(p["replica_n_resonant_count"].values, [3, 3, 3, 3, 3, 2, 2, -1])
+    assert int(p["rules_disagree"]) == 0

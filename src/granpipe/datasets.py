@@ -218,6 +218,19 @@ for _prefix, _dims in (("", ()), ("state_", ("state",))):
              f"{_w}; NaN for the transient")
     register(f"{_prefix}E_t_over_nE1", _dims, "1", "E_t / (n E_1), E_1 the master-equation energy for n = 1",
              f"{_w}; NaN for n = 0")
+for _prefix, _dims, _where in (("", (), _WINDOW), ("state_", ("state",), "over the state")):
+    register(f"{_prefix}n_resonant_count", _dims, "1", "number of grains in resonance by the count rule",
+             f"{_where}; both walls phase-locked with regular counts: the smaller count mode, else 0; "
+             "beside n_resonant for comparison (granpipe.analysis.modes)")
+    register(f"{_prefix}rules_agree", _dims, "1", "the energy rule and the count rule give the same n",
+             _where)
+    register(f"{_prefix}energy_level", _dims, "1", "E_t / E_1: mean chain energy over the energy of one "
+             "resonant grain", f"{_where}; the rule's n is its rounding where both walls are locked")
+    register(f"{_prefix}impact_presence", _dims + ("wall",), "1",
+             "fraction of periods with at least one impact at the wall", _where)
+register("final_state_n_resonant_count", (), "1", "the count rule's n of the state the window ended in",
+         "-1 for the transient")
+register("final_state_rules_agree", (), "1", "the energy and count rules agree on the final state's n")
 register("mode_index", (), "1", "resonant mode index", "0 NRM, 1 PRM, 2 CRM")
 register("mean_impact_count", ("wall",), "1", "mean number of impacts per period", _WINDOW)
 register("impact_phase_lag", ("wall",), "1", "mean impact phase after the wall's outermost position",
@@ -338,6 +351,9 @@ register("most_probable_attractor", _SWEEP, "1", "index of the state that most r
 register("replica_attractor", _SWEEP + ("replica",), "1", "index of the state each replica ends in",
          "-1: unresolved, or no such replica at the point")
 register("replica_E_t", _SWEEP + ("replica",), "J", "E_t of the state each replica ends in")
+register("replica_n_resonant_count", _SWEEP + ("replica",), "1",
+         "the count rule's n of the state each replica ends in", "-1: unresolved (granpipe.analysis.modes)")
+register("rules_disagree", _SWEEP, "1", "resolved replicas whose n differs between the energy and the count rule")
 _BRANCH = ("direction",) + _SWEEP
 register("branch_attractor", _BRANCH, "1", "index of the state a continuation step ends in",
          "-1: unresolved, or no step at the point")

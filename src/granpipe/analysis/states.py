@@ -44,6 +44,8 @@ coexistence               (...)                   1      more than one state fou
 most_probable_attractor   (...)                   1      index of the state with the largest count
 replica_attractor         (..., replica)          1      index of each replica's state; -1 unresolved
 replica_E_t               (..., replica)          J      E_t of each replica's final state
+replica_n_resonant_count  (..., replica)          1      the count rule's n of that state (-1 unresolved)
+rules_disagree            (...)                   1      resolved replicas whose n differs by the rules
 ========================  ======================  =====  ==============================================
 
 (... = Gamma, phi, N, f.) Fractions count replicas only: seeds and
@@ -91,6 +93,7 @@ class Outcome:
     E_t_over_nE1: float
     mean_impact_phase: np.ndarray   # (wall,) [periods]
     final_state_periods: int
+    n_count: int = -1               # the count rule's n of the same state (-1: unresolved)
 
     @property
     def resolved(self) -> bool:
@@ -128,7 +131,8 @@ def run_outcome(summary: xr.Dataset, min_state_periods: int = MIN_STATE_PERIODS)
     n = int(summary["final_state_n_resonant"])
     label = state_label(n, summary["state_impact_count_mode"].values[final],
                         summary["state_impact_count_regularity"].values[final])
-    return Outcome(label, n, energy, float(summary["final_state_E_t_over_nE1"]), phase, periods)
+    return Outcome(label, n, energy, float(summary["final_state_E_t_over_nE1"]), phase, periods,
+                   int(summary["final_state_n_resonant_count"]))
 
 
 def wilson_interval(count: int, total: int, z: float = WILSON_Z) -> tuple[float, float]:
@@ -186,6 +190,8 @@ def point_table(replicas: Sequence[Outcome], others: Sequence[Outcome] = (),
         replica_attractor=np.array([labels.index(o.label) if o.resolved else -1 for o in replicas],
                                    dtype=np.int64),
         replica_E_t=np.array([o.E_t_J for o in replicas]),
+        replica_n_resonant_count=np.array([o.n_count for o in replicas], dtype=np.int64),
+        rules_disagree=np.int64(sum(o.resolved and o.n_count != o.n_resonant for o in replicas)),
     )
     return table
 
@@ -270,7 +276,8 @@ def _stack(tables: dict, axes: dict, grid: tuple, replicas: int, n_labels: int) 
         shape = list(np.shape(value))
         if name.startswith("replica_"):
             shape[0] = replicas
-        fill = -1 if name in ("replica_attractor", "most_probable_attractor") else math.nan
+        fill = -1 if name in ("replica_attractor", "replica_n_resonant_count",
+                              "most_probable_attractor") else math.nan
         out = np.full(grid + tuple(shape), fill, dtype=float if fill != -1 else np.int64)
         for point, table in tables.items():
             v = np.asarray(table[name])

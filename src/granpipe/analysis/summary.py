@@ -92,22 +92,27 @@ def check_window(ds: xr.Dataset, window, name: str, first_allowed: int = 0) -> t
     return start, end
 
 
-def _classify_range(ds: xr.Dataset, start: int, end: int, n_grains: int) -> modes.Classification | None:
-    """Classification over the recorded periods of [start, end), None if there are none."""
+def _classify_range(ds: xr.Dataset, start: int, end: int, n_grains: int,
+                    energy_scale_J: float) -> modes.Classification | None:
+    """Classification over the recorded periods of [start, end), None if there are none;
+    energies in units of ``energy_scale_J`` (E_1)."""
     counts = ds["impact_count"].values[start:end]
     phases = ds["largest_impact_phase"].values[start:end]
+    level = steady.chain_energy_J(ds)[start:end] / energy_scale_J
     recorded = (counts >= 0).all(axis=1)
     if not recorded.any():
         return None
-    return modes.classify(counts[recorded], phases[recorded], n_grains)
+    return modes.classify(counts[recorded], phases[recorded], level[recorded], n_grains)
 
 
 def _wall_diagnostics(c: modes.Classification | None) -> dict[str, np.ndarray]:
     if c is None:
         nan = np.full(2, np.nan)
-        return {"count_mode": nan, "count_regularity": nan, "mean_phase": nan, "resultant": nan}
+        return {"count_mode": nan, "count_regularity": nan, "mean_phase": nan, "resultant": nan,
+                "presence": nan, "n_count": -1, "energy_level": np.nan}
     return {"count_mode": c.count_mode, "count_regularity": c.count_regularity,
-            "mean_phase": c.mean_phase, "resultant": c.resultant}
+            "mean_phase": c.mean_phase, "resultant": c.resultant, "presence": c.impact_presence,
+            "n_count": c.n_count, "energy_level": c.energy_level}
 
 
 def _states(segments: steady.Segments, labels: list[int]) -> tuple[np.ndarray, np.ndarray]:
@@ -154,7 +159,8 @@ def summarize_run(ds: xr.Dataset, window=(500, 1000), energy_window=(900, 1000),
     segments = steady.detect_segments(ds, e_1, penalty_scale, min_segment_periods)
 
     transient = [bool(s == 0 and segments.transient_end > 0) for s in range(len(segments.starts))]
-    seg_class = [_classify_range(ds, int(a), int(b), n_grains) for a, b in zip(segments.starts, segments.ends)]
+    seg_class = [_classify_range(ds, int(a), int(b), n_grains, e_1)
+                 for a, b in zip(segments.starts, segments.ends)]
     seg_n = [-1 if t else c.n_resonant for t, c in zip(transient, seg_class)]
     state_of, state_edges = _states(segments, seg_n)
     n_states = len(state_edges) - 1
@@ -165,9 +171,11 @@ def summarize_run(ds: xr.Dataset, window=(500, 1000), energy_window=(900, 1000),
                            for t, n in zip(state_transient, state_n)])
 
     data: dict[str, np.ndarray] = {}
-    win = modes.classify(ds["impact_count"].values[w0:w1], ds["largest_impact_phase"].values[w0:w1], n_grains)
+    win = _classify_range(ds, w0, w1, n_grains, e_1)
     data.update(
-        n_resonant=win.n_resonant, mode=win.mode, mode_index=win.mode_index,
+        n_resonant=win.n_resonant, n_resonant_count=win.n_count, rules_agree=win.rules_agree,
+        energy_level=win.energy_level, impact_presence=win.impact_presence,
+        mode=win.mode, mode_index=win.mode_index,
         impact_count_mode=win.count_mode, impact_count_regularity=win.count_regularity,
         mean_impact_count=win.mean_count, mean_impact_phase=win.mean_phase,
         impact_phase_resultant=win.resultant,
@@ -187,7 +195,7 @@ def summarize_run(ds: xr.Dataset, window=(500, 1000), energy_window=(900, 1000),
         final_state_start=state_edges[final_state], final_state_end=state_edges[final_state + 1],
     )
 
-    state_diag = [_wall_diagnostics(_classify_range(ds, int(a), int(b), n_grains))
+    state_diag = [_wall_diagnostics(_classify_range(ds, int(a), int(b), n_grains, e_1))
                   for a, b in zip(state_edges[:-1], state_edges[1:])]
     state_energy = [energy.energy_stats(ds, scene, int(a), int(b), max(int(n), 0))
                     for a, b, n in zip(state_edges[:-1], state_edges[1:], state_n)]
@@ -198,7 +206,11 @@ def summarize_run(ds: xr.Dataset, window=(500, 1000), energy_window=(900, 1000),
         state_impact_count_regularity=np.array([d["count_regularity"] for d in state_diag]),
         state_mean_impact_phase=np.array([d["mean_phase"] for d in state_diag]),
         state_impact_phase_resultant=np.array([d["resultant"] for d in state_diag]),
+        state_impact_presence=np.array([d["presence"] for d in state_diag]),
+        state_energy_level=np.array([d["energy_level"] for d in state_diag]),
+        state_n_resonant_count=np.where(state_transient, -1, [d["n_count"] for d in state_diag]),
     )
+    data["state_rules_agree"] = data["state_n_resonant_count"] == state_n
     for name in ("mean_kinetic_energy", "mean_elastic_energy", "E_t", "E_t_over_N2",
                  "master_energy", "E_t_over_nE1"):
         values = np.array([s[name] for s in state_energy])
@@ -209,7 +221,7 @@ def summarize_run(ds: xr.Dataset, window=(500, 1000), energy_window=(900, 1000),
     # (aggregate drops the state dimension): the values to show for a point
     # whose window spans a switch
     for name in ("mean_impact_phase", "impact_phase_resultant", "E_t", "E_t_over_N2",
-                 "master_energy", "E_t_over_nE1"):
+                 "master_energy", "E_t_over_nE1", "n_resonant_count", "rules_agree"):
         data[f"final_state_{name}"] = data[f"state_{name}"][final_state]
     data["final_state_impact_phase_lag"] = np.array(
         [phase.phase_lag(p, w) for p, w in zip(data["final_state_mean_impact_phase"], phase.WALLS)])
@@ -235,6 +247,9 @@ def summarize_run(ds: xr.Dataset, window=(500, 1000), energy_window=(900, 1000),
         "analysis_window": [w0, w1], "energy_window": [e0, e1],
         "lock_min_resultant": modes.LOCK_MIN_RESULTANT,
         "lock_min_count_regularity": modes.LOCK_MIN_COUNT_REGULARITY,
+        "lock_min_presence": modes.LOCK_MIN_PRESENCE,
+        "mode_rule": "n = round(E_t / E_1) in 1..N where both walls are phase-locked, else 0; "
+                     "n_resonant_count: the count rule, for comparison (granpipe.analysis.modes)",
         "changepoint_method": "ruptures PELT, l2 cost, penalty_scale * log(P) * sum of feature noise^2",
         "changepoint_penalty_scale": penalty_scale,
         "changepoint_min_segment_periods": min_segment_periods,
