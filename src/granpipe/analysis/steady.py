@@ -3,8 +3,12 @@
 Two well-kept methods, each where it fits:
 
 * **Switches** between stationary regimes: PELT change-point detection
-  (Killick, Fearnhead and Eckley 2012; ``ruptures.KernelCPD`` with the
-  linear kernel, whose cost is the least-squares one) on per-period features
+  (Killick, Fearnhead and Eckley 2012) with the least-squares cost,
+  :func:`pelt_l2`, the algorithm of ``ruptures.KernelCPD(kernel="linear")``
+  step for step in numba (tests/test_changepoints.py checks that both return
+  the same change points, and ruptures stays a test dependency), because
+  importing ruptures takes 1.4 s, scipy.stats and all, in every workflow
+  job; on per-period features
   that are O(1) and jump by about one at a switch: chain energy over E_1 (the master-equation energy of one
   resonant grain), the impact count per wall, and cos / sin of 2 pi times the
   largest-impact phase per wall (0, 0 in a period without an impact). Locking
@@ -41,8 +45,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import ruptures
 import xarray as xr
+from numba import njit
 
 PENALTY_SCALE = 3.0
 """Multiplies the BIC-like penalty; larger finds fewer switches."""
@@ -121,10 +125,68 @@ def change_points(features: np.ndarray, penalty_scale: float = PENALTY_SCALE,
         return np.array([], dtype=np.int64)
     noise2 = np.maximum(noise_scale(features), NOISE_FLOOR) ** 2
     penalty = penalty_scale * np.log(n) * noise2.sum()
-    # KernelCPD with the linear kernel is PELT with the l2 cost, in C: 1000 periods
-    # take milliseconds where ruptures.Pelt(model="l2") takes ten seconds
-    algo = ruptures.KernelCPD(kernel="linear", min_size=min_size).fit(features)
-    return np.asarray(algo.predict(pen=penalty)[:-1], dtype=np.int64)
+    return pelt_l2(features, penalty, min_size)
+
+
+def pelt_l2(signal: np.ndarray, penalty: float, min_size: int) -> np.ndarray:
+    """Interior change points of ``signal`` (samples, dims) minimising the sum over
+    segments of squared deviations from each segment's mean plus ``penalty`` per
+    change, segments at least ``min_size`` long: PELT (Killick et al. 2012)."""
+    y = np.ascontiguousarray(signal, dtype=float).reshape(len(signal), -1)
+    path = _pelt_l2_path(y, float(penalty), int(min_size))
+    cuts = []
+    end = path[y.shape[0]]
+    while end > 0:
+        cuts.append(int(end))
+        end = path[end]
+    return np.array(cuts[::-1], dtype=np.int64)
+
+
+@njit(cache=True)
+def _pelt_l2_path(y, beta, min_size):
+    """PELT's path: path[t] is the last change before sample t [index].
+
+    y: float64[samples, dims]. ruptures' ekcpd_pelt_compute (linear kernel)
+    line for line, so that both find the same change points: S[s] holds the
+    sum of <y_u, y_v> over s <= u, v < t, one column added per sample; the cost
+    of y[s:t] is D[t] - D[s] - S[s] / (t - s).
+    """
+    n, dims = y.shape
+    D = np.zeros(n + 1)
+    S = np.zeros(n + 1)
+    V = np.zeros(n + 1)
+    pruning = np.zeros(n + 1)
+    path = np.zeros(n + 1, dtype=np.int64)
+    s_min = 0
+    for t in range(1, n + 1):
+        diag = 0.0
+        for k in range(dims):
+            diag = diag + y[t - 1, k] * y[t - 1, k]
+        D[t] = D[t - 1] + diag
+        c_r = 0.0
+        for s in range(t - 1, s_min - 1, -1):
+            dot = 0.0
+            for k in range(dims):
+                dot = dot + y[s, k] * y[t - 1, k]
+            c_r += dot
+            S[s] += 2 * c_r - diag
+        if t < 2 * min_size:
+            V[t] = D[t] - D[0] - S[0] / t + beta
+            continue
+        s = s_min
+        total = V[s] + (D[t] - D[s] - S[s] / (t - s))
+        pruning[s] = total
+        V[t] = total + beta
+        path[t] = s
+        for s in range(max(s_min + 1, min_size), t - min_size + 1):
+            total = V[s] + (D[t] - D[s] - S[s] / (t - s))
+            pruning[s] = total
+            if V[t] > total + beta:
+                V[t] = total + beta
+                path[t] = s
+        while pruning[s_min] >= V[t] and s_min < t - min_size + 1:
+            s_min += min_size if s_min == 0 else 1
+    return path
 
 
 def mser_truncation(y: np.ndarray) -> int:

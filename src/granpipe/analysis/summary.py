@@ -250,7 +250,7 @@ def summarize_run(ds: xr.Dataset, window=(500, 1000), energy_window=(900, 1000),
         "lock_min_presence": modes.LOCK_MIN_PRESENCE,
         "mode_rule": "n = round(E_t / E_1) in 1..N where both walls are phase-locked, else 0; "
                      "n_resonant_count: the count rule, for comparison (granpipe.analysis.modes)",
-        "changepoint_method": "ruptures PELT, l2 cost, penalty_scale * log(P) * sum of feature noise^2",
+        "changepoint_method": "PELT, l2 cost (as ruptures.KernelCPD linear), penalty_scale * log(P) * sum of feature noise^2",
         "changepoint_penalty_scale": penalty_scale,
         "changepoint_min_segment_periods": min_segment_periods,
         "transient_method": "MSER on the chain energy of the first regime",
