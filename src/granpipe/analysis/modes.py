@@ -49,9 +49,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from granpipe.analysis.phase import circular_mean_phase
+from granpipe.analysis.phase import LOCK_MIN_RESULTANT, circular_mean_phase
 
-LOCK_MIN_RESULTANT = 0.9
 LOCK_MIN_COUNT_REGULARITY = 0.8
 LOCK_MIN_PRESENCE = 0.8
 MODES = ("NRM", "PRM", "CRM")

@@ -22,6 +22,7 @@ from granpipe.figures import new_figure
 from granpipe.figures.phase_cells import draw_boundary, draw_cells, half_crossing
 
 COLOURS = ("0.7", "#4292c6", "#ef3b2c")
+"""One per mode, in the order of granpipe.analysis.modes.MODES (NRM, PRM, CRM)."""
 PAPER_STYLE = {"colors": "m", "linestyles": "dotted", "linewidths": 1.0}
 
 
