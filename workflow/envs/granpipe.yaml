@@ -17,7 +17,6 @@ dependencies:
   - matplotlib-base >=3.8,<4
   - pyyaml >=6,<7
   - jsonschema >=4.17,<5
-  - ruptures >=1.1.9,<2
   - imageio-ffmpeg >=0.5,<1
   - pip
   - setuptools >=68
