@@ -1,4 +1,5 @@
-# The paper's study, reproduced in full: `snakemake -j2` renders Figs. 2-8.
+# The paper's study, reproduced in full and extended to coexisting states:
+# `snakemake -j2` renders Figs. 2-9.
 # Validated against workflow/schemas/config.schema.yaml (unknown keys are
 # rejected); the scene section is validated by granpipe.scene.
 
@@ -37,6 +38,19 @@ scene:
 analysis:
   window: [500, 1000]
   energy_window: [900, 1000]   # the paper averages energies over 900-1000
+
+# Replicas (a study's `replicas: K`): replica 0 starts from the paper's start,
+# replica r > 0 from a random start drawn from (seed, r): positions uniform over
+# non-overlapping placements, velocities uniform in [-s A omega, s A omega]
+# with s = velocity_scale (granpipe.starts).
+replicas:
+  seed: 20261216
+  velocity_scale: 1.0
+
+# A run ends in a state only if its final state lasted this many periods;
+# otherwise it is unresolved (granpipe.analysis.states).
+states:
+  min_state_periods: 100
 
 # One simulate job per scan (f, N, phi) and Gamma bin of this width: batching
 # amortises the start-up of each job (imports, loading compiled kernels);
@@ -94,6 +108,19 @@ studies:
       phi: [0.3, 0.4, 0.5, 0.6, 0.7]
       N: [5]
       f: [50]
+  coexistence:        # Figs. 5 and 9: the states of N = 2..5 over many starts, and sweeps up and down
+    grid:
+      Gamma: [{from: 5, to: 40, step: 1}]
+      phi: [0.5]
+      N: [2, 3, 4, 5]
+      f: [50]
+    replicas: 8         # a state holding a quarter of the starts is missed by 8 with probability 0.1
+    continuation:
+      directions: [up, down]
+      periods_per_step: 300
+      window: [100, 300]          # each step: 100 periods to settle, 200 analysed
+      energy_window: [200, 300]
+      seeds: true                 # also continue every state the replicas found at the previous Gamma
   fig7_phase_diagram_N:     # NRM / PRM / CRM over (N, Gamma), one grid per frequency
     grid:
       - Gamma: [{from: 1, to: 30, step: 1}]
@@ -139,17 +166,19 @@ figures:
   fig6_phase_diagram_phi: {}
   fig7_phase_diagram_N: {}
   fig8_accuracy_cost: {}
+  fig9_hysteresis: {}
 
 # Per job, for cluster profiles: runtime [min], mem_mb [MB]; simulate's
-# runtime is runtime_per_point times the points in its batch, rounded up.
+# runtime is runtime_per_run times the runs in its batch, rounded up, and a
+# continuation's runtime_per_step times its steps (each with its seeds).
 # Runtimes are several times the slowest job of a full run on a loaded 2-core
 # machine (python benchmarks/workflow_split.py): the slowest points (N = 8-10
 # at 25 Hz, Gamma 20-30) took up to 40 s, an 11-point batch 270 s; summarize
 # at most 11 s, aggregate 32 s, accuracy 66 s, a figure 7 s; every job's peak
 # memory stayed under 450 MB.
 resources:
-  simulate: {runtime_per_point: 1.0, mem_mb: 2000}
-  summarize: {runtime: 2, mem_mb: 2000}
+  simulate: {runtime_per_run: 1.0, mem_mb: 2000}
+  continuation: {runtime_per_step: 1.0, mem_mb: 2000}
   aggregate: {runtime: 3, mem_mb: 2000}
   accuracy: {runtime: 10, mem_mb: 2000}
   figure: {runtime: 1, mem_mb: 2000}

@@ -19,6 +19,9 @@ analysis:
   window: [20, 40]
   energy_window: [30, 40]
 
+states:
+  min_state_periods: 10
+
 batching:
   Gamma_bin_width: 10.0
 
@@ -40,8 +43,19 @@ studies:
     grid: {Gamma: [16, 24], phi: [0.5], N: [2, 5], f: [50]}
   fig6_phase_diagram_phi:
     grid: {Gamma: [16, 24], phi: [0.4, 0.5], N: [5], f: [50]}
+    replicas: 2
   fig7_phase_diagram_N:
     grid: {Gamma: [16, 24], phi: [0.5], N: [1, 2], f: [25, 50]}
+    replicas: 2
+  coexistence:
+    grid: {Gamma: [16, 20, 24], phi: [0.5], N: [2, 5], f: [50]}
+    replicas: 3
+    continuation:
+      directions: [up, down]
+      periods_per_step: 30
+      window: [10, 30]
+      energy_window: [20, 30]
+      seeds: true
 
 accuracy:            # two settings per integrator, a few periods
   collisions:
@@ -71,10 +85,11 @@ figures:
   fig6_phase_diagram_phi: {}
   fig7_phase_diagram_N: {}
   fig8_accuracy_cost: {}
+  fig9_hysteresis: {}
 
 resources:
-  simulate: {runtime_per_point: 1, mem_mb: 1000}
-  summarize: {runtime: 5, mem_mb: 1000}
+  simulate: {runtime_per_run: 1, mem_mb: 1000}
+  continuation: {runtime_per_step: 1, mem_mb: 1000}
   aggregate: {runtime: 5, mem_mb: 1000}
   accuracy: {runtime: 5, mem_mb: 1000}
   figure: {runtime: 5, mem_mb: 1000}

@@ -1,31 +1,6 @@
-# Stages 2-4: summarize each run (steady state, modes, phases, energies),
-# aggregate the summaries of each study into a sweep, fit Fig. 3's lines.
-
-
-rule summarize:
-    input:
-        checked(lambda wildcards: f"results/runs/{wildcards.scan}/{wildcards.bin}"),
-    output:
-        directory("results/summaries/{scan}/{bin}"),
-    log:
-        "results/logs/summarize/{scan}/{bin}.log",
-    benchmark:
-        "results/benchmarks/summarize/{scan}/{bin}.tsv"
-    wildcard_constraints:
-        scan=r"f[^/_]+_N\d+_phi[^/_]+",
-        bin=r"b\d+",
-    conda:
-        "../envs/granpipe.yaml"
-    threads: 1
-    resources:
-        runtime=rule_resources("summarize")["runtime"],
-        mem_mb=rule_resources("summarize")["mem_mb"],
-    params:
-        window=config["analysis"]["window"],
-        energy_window=config["analysis"]["energy_window"],
-        sources=SOURCES["analysis"],
-    script:
-        "../scripts/summarize.py"
+# Stages 2-3: aggregate the summaries of each study into a sweep of the
+# paper's protocol (replica 0) and a table of the states that its replicas and
+# sweeps found; fit Fig. 3's lines.
 
 
 rule aggregate:
@@ -50,6 +25,32 @@ rule aggregate:
         sources=SOURCES["analysis"],
     script:
         "../scripts/aggregate.py"
+
+
+rule aggregate_states:
+    input:
+        checked(lambda wildcards: state_inputs(wildcards.study)),
+    output:
+        "results/sweeps/{study}_states.nc",
+    log:
+        "results/logs/aggregate_states/{study}.log",
+    benchmark:
+        "results/benchmarks/aggregate_states/{study}.tsv"
+    wildcard_constraints:
+        study="|".join(STATES_STUDIES),
+    conda:
+        "../envs/granpipe.yaml"
+    threads: 1
+    resources:
+        runtime=rule_resources("aggregate")["runtime"],
+        mem_mb=rule_resources("aggregate")["mem_mb"],
+    params:
+        summaries=lambda wildcards: PLAN.study_replica_files("summaries", wildcards.study),
+        sweeps=lambda wildcards: [s.folder for s in PLAN.study_sweeps(wildcards.study)],
+        min_state_periods=config["states"]["min_state_periods"],
+        sources=SOURCES["analysis"],
+    script:
+        "../scripts/aggregate_states.py"
 
 
 rule fit_phase:

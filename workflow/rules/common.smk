@@ -9,6 +9,7 @@ from pathlib import Path
 
 from granpipe.tempfiles import remove_stale_temporaries
 from granpipe.workflow import (
+    STATES_STUDIES,
     SWEEP_STUDIES,
     ConfigError,
     Plan,
@@ -33,20 +34,46 @@ except ConfigError as err:
 
 SOURCES = stage_hashes()
 
+# Every run and summary by recipe (granpipe.store): shared by all jobs.
+STORE = "results/store"
+
 
 def rule_resources(name):
     return config["resources"][name]
 
 
-def batch_scenes(wildcards):
-    """{file name in the batch folder: scene}; a changed scene reruns the batch."""
-    return PLAN.batch_scenes(wildcards.scan, wildcards.bin)
+def batch_runs(wildcards):
+    """{file name in the batch folder: run}; a changed run reruns the batch."""
+    return PLAN.batch_runs(wildcards.scan, wildcards.bin)
 
 
 def simulate_runtime(wildcards):
-    """Minutes for a batch: its points times the per-point estimate."""
-    per_point = rule_resources("simulate")["runtime_per_point"]
-    return math.ceil(per_point * len(PLAN.batches[(wildcards.scan, wildcards.bin)]))
+    """Minutes for a batch: its runs times the per-run estimate."""
+    per_run = rule_resources("simulate")["runtime_per_run"]
+    return math.ceil(per_run * len(PLAN.batch_runs(wildcards.scan, wildcards.bin)))
+
+
+def continuation_runtime(wildcards):
+    """Minutes for a sweep: its steps, each with a seed per replica at most."""
+    sweep = PLAN.sweeps[(wildcards.study, wildcards.scan, wildcards.direction)]
+    runs = len(sweep.points) * (1 + PLAN.study_replicas(wildcards.study))
+    return math.ceil(rule_resources("continuation")["runtime_per_step"] * runs)
+
+
+def sweep_inputs(wildcards):
+    """A sweep seeded from its study's replicas reads their batches."""
+    study = wildcards.study
+    if not PLAN.continuations[study]["seeds"]:
+        return []
+    points = PLAN.sweeps[(study, wildcards.scan, wildcards.direction)].points
+    return PLAN.batch_folders("runs", points) + PLAN.batch_folders("summaries", points)
+
+
+def state_inputs(study):
+    """What a study's state table reads: its batches' summaries and its sweeps."""
+    return PLAN.study_batches("summaries", study) + [
+        s.folder for s in PLAN.study_sweeps(study)
+    ]
 
 
 def study_batches(stage, study):

@@ -95,6 +95,7 @@ rule fig4_collisions:
 rule fig5_energy:
     input:
         sweep=checked("results/sweeps/fig5_energy.nc"),
+        states=checked("results/sweeps/coexistence_states.nc"),
         style="matplotlibrc",
     output:
         pdf="results/figures/fig5_energy.pdf",
@@ -122,7 +123,7 @@ rule fig5_energy:
 
 rule fig6_phase_diagram_phi:
     input:
-        sweep=checked("results/sweeps/fig6_phase_diagram_phi.nc"),
+        states=checked("results/sweeps/fig6_phase_diagram_phi_states.nc"),
         style="matplotlibrc",
     output:
         pdf="results/figures/fig6_phase_diagram_phi.pdf",
@@ -150,7 +151,7 @@ rule fig6_phase_diagram_phi:
 
 rule fig7_phase_diagram_N:
     input:
-        sweep=checked("results/sweeps/fig7_phase_diagram_N.nc"),
+        states=checked("results/sweeps/fig7_phase_diagram_N_states.nc"),
         style="matplotlibrc",
     output:
         pdf="results/figures/fig7_phase_diagram_N.pdf",
@@ -202,3 +203,31 @@ rule fig8_accuracy_cost:
         sources=figure_hash("fig8_accuracy_cost"),
     script:
         "../scripts/fig8_accuracy_cost.py"
+
+
+rule fig9_hysteresis:
+    input:
+        states=checked("results/sweeps/coexistence_states.nc"),
+        style="matplotlibrc",
+    output:
+        pdf="results/figures/fig9_hysteresis.pdf",
+        png=report(
+            "results/figures/fig9_hysteresis.png",
+            caption="../report/fig9_hysteresis.rst",
+            category="Figures",
+        ),
+    log:
+        "results/logs/figures/fig9_hysteresis.log",
+    benchmark:
+        "results/benchmarks/figures/fig9_hysteresis.tsv"
+    conda:
+        "../envs/granpipe.yaml"
+    threads: 1
+    resources:
+        runtime=rule_resources("figure")["runtime"],
+        mem_mb=rule_resources("figure")["mem_mb"],
+    params:
+        options=config["figures"]["fig9_hysteresis"],
+        sources=figure_hash("fig9_hysteresis"),
+    script:
+        "../scripts/fig9_hysteresis.py"

@@ -4,7 +4,7 @@ description: >-
   scene section is checked key by key by granpipe.scene.Scene.from_dict.
 type: object
 additionalProperties: false
-required: [scene, analysis, batching, studies, accuracy, figures, resources]
+required: [scene, analysis, replicas, states, batching, studies, accuracy, figures, resources]
 
 $defs:
   period_window:
@@ -49,6 +49,31 @@ $defs:
         anyOf:
           - {$ref: "#/$defs/grid"}
           - {type: array, minItems: 1, items: {$ref: "#/$defs/grid"}}
+      replicas:
+        description: >-
+          runs per point: replica 0 from the paper's start, replicas 1..K-1 from
+          seeded random starts (granpipe.starts); default 1
+        type: integer
+        minimum: 1
+      continuation:
+        description: >-
+          sweeps along Gamma in each direction: a step starts from the previous
+          step's final state (the first from the paper's start) and is analysed
+          over its window; with seeds, each Gamma is also started from every
+          state the replicas found at the previous Gamma of the sweep
+        type: object
+        additionalProperties: false
+        required: [directions, periods_per_step, window, energy_window, seeds]
+        properties:
+          directions:
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {enum: [up, down]}
+          periods_per_step: {type: integer, minimum: 2}
+          window: {$ref: "#/$defs/period_window", description: "[first, last) periods of a step"}
+          energy_window: {$ref: "#/$defs/period_window", description: "[first, last) periods of a step"}
+          seeds: {type: boolean}
       observables:
         description: what this study's points record on top of scene.observables
         type: object
@@ -103,6 +128,21 @@ properties:
     properties:
       window: {$ref: "#/$defs/period_window"}
       energy_window: {$ref: "#/$defs/period_window"}
+  replicas:
+    description: how replicas start (granpipe.starts)
+    type: object
+    additionalProperties: false
+    required: [seed, velocity_scale]
+    properties:
+      seed: {type: integer, minimum: 0, description: "with the replica index, seeds each start"}
+      velocity_scale: {type: number, minimum: 0, description: "start velocities within +- this times A omega"}
+  states:
+    description: which final states count as where a run ended (granpipe.analysis.states)
+    type: object
+    additionalProperties: false
+    required: [min_state_periods]
+    properties:
+      min_state_periods: {type: integer, minimum: 1, description: "shortest final state [periods]"}
   batching:
     type: object
     additionalProperties: false
@@ -113,8 +153,9 @@ properties:
     type: object
     additionalProperties: false
     required: [fig2_positions, fig3_phase, fig4_collisions, fig5_energy,
-               fig6_phase_diagram_phi, fig7_phase_diagram_N]
+               fig6_phase_diagram_phi, fig7_phase_diagram_N, coexistence]
     properties:
+      coexistence: {$ref: "#/$defs/study", description: "the states behind Figs. 5 and 9"}
       fig2_positions: {$ref: "#/$defs/study"}
       fig3_phase: {$ref: "#/$defs/study"}
       fig4_collisions: {$ref: "#/$defs/study"}
@@ -182,7 +223,7 @@ properties:
     type: object
     additionalProperties: false
     required: [fig2_positions, fig3_phase, fig4_collisions, fig5_energy,
-               fig6_phase_diagram_phi, fig7_phase_diagram_N, fig8_accuracy_cost]
+               fig6_phase_diagram_phi, fig7_phase_diagram_N, fig8_accuracy_cost, fig9_hysteresis]
     properties:
       fig2_positions:
         type: object
@@ -199,19 +240,26 @@ properties:
       fig6_phase_diagram_phi: {type: object, additionalProperties: false}
       fig7_phase_diagram_N: {type: object, additionalProperties: false}
       fig8_accuracy_cost: {type: object, additionalProperties: false}
+      fig9_hysteresis: {type: object, additionalProperties: false}
   resources:
     type: object
     additionalProperties: false
-    required: [simulate, summarize, aggregate, accuracy, figure]
+    required: [simulate, continuation, aggregate, accuracy, figure]
     properties:
       simulate:
         type: object
         additionalProperties: false
-        required: [runtime_per_point, mem_mb]
+        required: [runtime_per_run, mem_mb]
         properties:
-          runtime_per_point: {type: number, exclusiveMinimum: 0, description: "[min]"}
+          runtime_per_run: {type: number, exclusiveMinimum: 0, description: "[min]"}
           mem_mb: {type: integer, minimum: 1}
-      summarize: {$ref: "#/$defs/resources"}
+      continuation:
+        type: object
+        additionalProperties: false
+        required: [runtime_per_step, mem_mb]
+        properties:
+          runtime_per_step: {type: number, exclusiveMinimum: 0, description: "[min]"}
+          mem_mb: {type: integer, minimum: 1}
       aggregate: {$ref: "#/$defs/resources"}
       accuracy: {$ref: "#/$defs/resources"}
       figure: {$ref: "#/$defs/resources"}

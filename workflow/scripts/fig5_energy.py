@@ -1,4 +1,4 @@
-"""Render Fig. 5 (chain energy versus Gamma) from its sweep."""
+"""Render Fig. 5 (chain energy of each state versus Gamma) from the state table and the paper sweep."""
 
 from granpipe.datasets import open_dataset
 from granpipe.figures import fig5_energy, save
@@ -6,5 +6,6 @@ from granpipe.joblog import log_to
 
 log_to(snakemake.log[0])
 
-fig = fig5_energy.plot(open_dataset(snakemake.input.sweep), **snakemake.params.options)
+fig = fig5_energy.plot(open_dataset(snakemake.input.states), open_dataset(snakemake.input.sweep),
+                       **snakemake.params.options)
 save(fig, snakemake.output.pdf, snakemake.output.png)

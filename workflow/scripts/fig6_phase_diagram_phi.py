@@ -1,4 +1,4 @@
-"""Render Fig. 6 (phase diagram in phi and Gamma) from its sweep."""
+"""Render Fig. 6 (phase diagram in phi and Gamma) from its state table."""
 
 from granpipe.datasets import open_dataset
 from granpipe.figures import fig6_phase_diagram_phi, save
@@ -6,5 +6,5 @@ from granpipe.joblog import log_to
 
 log_to(snakemake.log[0])
 
-fig = fig6_phase_diagram_phi.plot(open_dataset(snakemake.input.sweep), **snakemake.params.options)
+fig = fig6_phase_diagram_phi.plot(open_dataset(snakemake.input.states), **snakemake.params.options)
 save(fig, snakemake.output.pdf, snakemake.output.png)

@@ -72,6 +72,11 @@ from granpipe.scene import Scene
 
 TRANSIENT_MODE = "transient"
 
+PROVENANCE_ATTRS = ("start_origin", "replica", "replica_seed", "replica_velocity_scale",
+                    "replica_start_distribution", "direction", "continuation_step", "seed_state",
+                    "seed_Gamma", "seed_replica", "continued_from")
+"""Run attributes that say how the run started; a summary keeps them (granpipe.analysis.states)."""
+
 
 def scene_of(ds: xr.Dataset) -> Scene:
     """The scene a run was made from, as stored in its attributes."""
@@ -244,6 +249,7 @@ def summarize_run(ds: xr.Dataset, window=(500, 1000), energy_window=(900, 1000),
         "title": "granpipe run summary",
         "Gamma": ds.attrs["Gamma"], "phi": ds.attrs["phi"], "N": ds.attrs["N"], "f": ds.attrs["f"],
         "scene": ds.attrs["scene"],
+        **{name: ds.attrs[name] for name in PROVENANCE_ATTRS if name in ds.attrs},
         "analysis_window": [w0, w1], "energy_window": [e0, e1],
         "lock_min_resultant": modes.LOCK_MIN_RESULTANT,
         "lock_min_count_regularity": modes.LOCK_MIN_COUNT_REGULARITY,

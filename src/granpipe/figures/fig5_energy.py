@@ -5,8 +5,8 @@ state found at each point; and E_t / (n N^2) versus A / (N d) for all states.
 area is proportional to the fraction of the replicas that end in it; a state
 found only by a seed or a continuation step (fraction 0) is a small ring.
 The thin lines are the continuation sweeps (solid: up in Gamma, dotted:
-down), the crosses the paper's protocol (one run from the paper's start,
-replica 0). Dashed: the master equation E_t / N^2 = n E_1 / N^2 for each
+down), the crosses the paper's protocol (one run from the paper's start: the
+state it ends in, on the paper sweep's own Gamma grid). Dashed: the master equation E_t / N^2 = n E_1 / N^2 for each
 n = 1..N, labelled I, II, ... at its right end.
 
 (b) E_t / (n N^2) of every resonant state against the relative amplitude
@@ -49,7 +49,7 @@ def _master(scene, n_grains, phi, f, amplitude_m, n):
     return physics.master_equation_energy_J(n, mass, n_grains, d, phi, amplitude_m, f)
 
 
-def _panel_a(ax, states, scene, at, colour):
+def _panel_a(ax, states, paper, scene, at, colour):
     n_grains, phi, f = at["N"], at["phi"], at["f"]
     pts = state_points(states, at)
     seen = pts["fraction"] > 0
@@ -62,8 +62,11 @@ def _panel_a(ax, states, scene, at, colour):
         e = states["branch_E_t"].sel(direction=direction, **at).values / n_grains**2 * 1e3
         ok = np.isfinite(e)
         ax.plot(gamma[ok], e[ok], style, color=colour, lw=0.7, zorder=2)
-    paper = states["replica_E_t"].sel(replica=0, **at).values / n_grains**2 * 1e3
-    ax.plot(gamma, paper, "x", ms=3, mew=0.7, color="k", zorder=4)
+    if paper is None:
+        paper_gamma, paper_e = gamma, states["replica_E_t"].sel(replica=0, **at).values
+    else:
+        paper_gamma, paper_e = paper["Gamma"].values, paper["final_state_E_t"].sel(at).values
+    ax.plot(paper_gamma, paper_e / n_grains**2 * 1e3, "x", ms=3, mew=0.7, color="k", zorder=4)
     fine = np.linspace(gamma.min(), gamma.max(), 100)
     amplitude = physics.amplitude_from_gamma_m(fine, f)
     for n in range(1, n_grains + 1):
@@ -92,14 +95,16 @@ def _collapse_curve(ax, scene, phi, f):
             label=r"$2 m d^2 f^2 [(1/\phi - 1) + 2A/(Nd)]^2$")
 
 
-def plot(states):
-    """``states``: granpipe.analysis.aggregate_states over Gamma and N at one (phi, f)."""
+def plot(states, paper=None):
+    """``states``: granpipe.analysis.aggregate_states over Gamma and N at one (phi, f);
+    ``paper``: the sweep of the paper's protocol (granpipe.analysis.aggregate, its own
+    Gamma grid), whose final states are the crosses; without it, replica 0 of ``states``."""
     scene = sweep_scene(states)
     phi, f = (float(states[dim].values[0]) for dim in ("phi", "f"))
     fig, (ax, ax_b) = new_figure(9.5, 4.4, ncols=2, width_ratios=[1.6, 1])
     for k, n_grains in enumerate(states["N"].values):
         at = {"phi": phi, "N": int(n_grains), "f": f}
-        _panel_a(ax, states, scene, at, f"C{k}")
+        _panel_a(ax, states, paper, scene, at, f"C{k}")
         _panel_b(ax_b, states, scene, at, f"C{k}")
     _collapse_curve(ax_b, scene, phi, f)
     legend = [Line2D([], [], ls="", marker="o", color=f"C{k}", alpha=0.55, label=f"N = {int(n)}")

@@ -116,3 +116,13 @@ def check_analysis_windows(analysis: Mapping[str, Sequence[float]], periods: int
             raise ConfigError(
                 f"analysis.{name} = {[start, end]}: needs scene.integration.transient_periods "
                 f"= {transient_periods} <= start < end <= scene.integration.periods = {periods}")
+
+
+def check_step_windows(continuation: Mapping[str, Any], where: str) -> None:
+    """A continuation step's analysis windows must lie within the step."""
+    periods = continuation["periods_per_step"]
+    for name in ("window", "energy_window"):
+        start, end = continuation[name]
+        if not 0 <= start < end <= periods:
+            raise ConfigError(f"{where}.{name} = {[start, end]}: needs 0 <= start < end <= "
+                              f"{where}.periods_per_step = {periods}")

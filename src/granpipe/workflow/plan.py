@@ -8,15 +8,30 @@ Gamma falls in the same bin of width ``batching.Gamma_bin_width``. Bins are
 fixed intervals of Gamma, not chunks of a list, so adding or moving one Gamma
 value changes only its own bin's jobs.
 
+A point holds the most replicas any of its studies asks for (``replicas``,
+default 1): replica 0 starts from the paper's start and is the paper's
+protocol, replicas r > 0 from seeded random starts (granpipe.starts). A study
+with a ``continuation`` also sweeps each of its scans along Gamma, one job per
+scan and direction (:class:`Sweep`): each step continues from the previous
+one's final state, and with ``seeds`` every state that the replicas found at
+the previous Gamma is continued as well.
+
 Files, relative to the project (the workflow's output layout, README):
 
-========================================  ===================================
-results/runs/<scan>/<bin>/G<Gamma>.nc     one simulation (scan f50_N5_phi0.5,
-                                          bin b004)
-results/summaries/<scan>/<bin>/G<Gamma>.nc  its summary
-results/sweeps/<study>.nc                 a study's summaries on the grid
-results/figures/<figure>.pdf, .png        the figures
-========================================  ===================================
+=================================================  ===========================
+results/runs/<scan>/<bin>/G<Gamma>_r<r>.nc         one simulation (scan
+                                                   f50_N5_phi0.5, bin b004,
+                                                   replica r)
+results/summaries/<scan>/<bin>/G<Gamma>_r<r>.nc    its summary
+results/continuation/<study>/<scan>/<direction>/   a sweep's runs/ and
+                                                   summaries/
+results/sweeps/<study>.nc                          replica 0 of a study's
+                                                   points on the grid
+results/sweeps/<study>_states.nc                   the states of a study's
+                                                   replicas and sweeps
+results/store/                                     every result by recipe
+results/figures/<figure>.pdf, .png                 the figures
+=================================================  ===========================
 """
 
 from __future__ import annotations
@@ -27,15 +42,18 @@ from functools import cached_property
 from typing import Any, Mapping, NamedTuple, Sequence
 
 from granpipe.scene import Scene, SceneError
-from granpipe.workflow.config import (ConfigError, as_counts, axis_values, check_analysis_windows, key,
-                                      points_per_study_limit)
+from granpipe.workflow.config import (ConfigError, as_counts, axis_values, check_analysis_windows,
+                                      check_step_windows, key, points_per_study_limit)
 
-SWEEP_STUDIES = ("fig3_phase", "fig5_energy", "fig6_phase_diagram_phi", "fig7_phase_diagram_N")
-"""Studies aggregated into a sweep (results/sweeps/<study>.nc)."""
+SWEEP_STUDIES = ("fig3_phase", "fig5_energy")
+"""Studies aggregated into a sweep of the paper's protocol (results/sweeps/<study>.nc)."""
+STATES_STUDIES = ("coexistence", "fig6_phase_diagram_phi", "fig7_phase_diagram_N")
+"""Studies whose states are tabulated (results/sweeps/<study>_states.nc)."""
 FIGURES = ("fig2_positions", "fig3_phase", "fig4_collisions", "fig5_energy",
-           "fig6_phase_diagram_phi", "fig7_phase_diagram_N", "fig8_accuracy_cost")
+           "fig6_phase_diagram_phi", "fig7_phase_diagram_N", "fig8_accuracy_cost", "fig9_hysteresis")
 STAGES = ("runs", "summaries")
-"""The per-batch stages: one folder per batch, one file per point."""
+"""The per-batch stages: one folder per batch, one file per run."""
+DIRECTIONS = ("up", "down")
 
 
 class Point(NamedTuple):
@@ -133,9 +151,23 @@ def bin_id(point: Point, bin_width: float) -> str:
     return f"b{math.floor(point.Gamma / bin_width + 1e-9):03d}"
 
 
-def point_name(point: Point) -> str:
-    """A point's file name inside its batch folder."""
-    return f"G{point.Gamma:g}.nc"
+def run_name(point: Point, replica: int) -> str:
+    """A run's file name inside its batch folder."""
+    return f"G{point.Gamma:g}_r{replica}.nc"
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """One continuation sweep: a study's scan, in one direction."""
+
+    study: str
+    scan: str
+    direction: str
+    points: tuple[Point, ...]        # in sweep order
+
+    @property
+    def folder(self) -> str:
+        return f"results/continuation/{self.study}/{self.scan}/{self.direction}"
 
 
 @dataclass(frozen=True)
@@ -145,6 +177,9 @@ class Plan:
     study_points: dict[str, list[Point]]
     scenes: dict[Point, dict]
     bin_width: float
+    replicas: dict[Point, int]       # point -> the most replicas any of its studies asks for
+    study_replica_counts: dict[str, int]
+    continuations: dict[str, dict]   # study -> its continuation settings
 
     @classmethod
     def from_config(cls, config: Mapping) -> "Plan":
@@ -155,7 +190,19 @@ class Plan:
         for periods, transient in {(s["integration"]["periods"], s["integration"]["transient_periods"])
                                    for s in scenes.values()}:
             check_analysis_windows(config["analysis"], periods, transient)
-        return cls(points_of, scenes, config["batching"]["Gamma_bin_width"])
+        counts = {name: study.get("replicas", 1) for name, study in config["studies"].items()}
+        replicas: dict[Point, int] = {}
+        for name, points in points_of.items():
+            for point in points:
+                replicas[point] = max(replicas.get(point, 1), counts[name])
+        continuations = {name: study["continuation"] for name, study in config["studies"].items()
+                         if "continuation" in study}
+        for name, settings in continuations.items():
+            if name not in STATES_STUDIES:
+                raise ConfigError(f"studies.{name}.continuation: only the studies whose states are "
+                                  f"tabulated have sweeps ({', '.join(STATES_STUDIES)})")
+            check_step_windows(settings, key("studies", name, "continuation"))
+        return cls(points_of, scenes, config["batching"]["Gamma_bin_width"], replicas, counts, continuations)
 
     def batch_of(self, point: Point) -> tuple[str, str]:
         return scan_id(point), bin_id(point, self.bin_width)
@@ -168,25 +215,69 @@ class Plan:
             out.setdefault(self.batch_of(point), []).append(point)
         return out
 
-    def batch_scenes(self, scan: str, bin: str) -> dict[str, dict]:
-        """{file name in the batch folder: scene}; a changed scene reruns the batch."""
-        return {point_name(p): self.scenes[p] for p in self.batches[(scan, bin)]}
+    def batch_runs(self, scan: str, bin: str) -> dict[str, dict]:
+        """{file name in the batch folder: {"scene", "replica"}}; a changed run reruns the batch."""
+        return {run_name(p, r): {"scene": self.scenes[p], "replica": r}
+                for p in self.batches[(scan, bin)] for r in range(self.replicas[p])}
 
-    def point_file(self, stage: str, point: Point) -> str:
+    def run_file(self, stage: str, point: Point, replica: int = 0) -> str:
         scan, bin = self.batch_of(point)
-        return f"results/{stage}/{scan}/{bin}/{point_name(point)}"
+        return f"results/{stage}/{scan}/{bin}/{run_name(point, replica)}"
 
     def study_batches(self, stage: str, study: str) -> list[str]:
         """The batch folders of a stage (runs, summaries) that hold a study's points."""
-        return [f"results/{stage}/{scan}/{bin}"
-                for scan, bin in sorted({self.batch_of(p) for p in self.study_points[study]})]
+        return self.batch_folders(stage, self.study_points[study])
+
+    def batch_folders(self, stage: str, points) -> list[str]:
+        return [f"results/{stage}/{scan}/{bin}" for scan, bin in sorted({self.batch_of(p) for p in points})]
 
     def study_files(self, stage: str, study: str) -> list[str]:
-        return [self.point_file(stage, p) for p in self.study_points[study]]
+        """The paper's protocol (replica 0) of each of a study's points."""
+        return [self.run_file(stage, p) for p in self.study_points[study]]
+
+    def study_replica_files(self, stage: str, study: str) -> list[str]:
+        """Every replica of a study's points: as many as the study asks for."""
+        return [self.run_file(stage, p, r) for p in self.study_points[study]
+                for r in range(self.study_replicas(study))]
+
+    def study_replicas(self, study: str) -> int:
+        return self.study_replica_counts[study]
+
+    @cached_property
+    def sweeps(self) -> dict[tuple[str, str, str], Sweep]:
+        """(study, scan, direction) -> the sweep, for every study with a continuation."""
+        out = {}
+        for study, settings in self.continuations.items():
+            scans: dict[str, list[Point]] = {}
+            for point in self.study_points[study]:
+                scans.setdefault(scan_id(point), []).append(point)
+            for scan, points in scans.items():
+                for direction in settings["directions"]:
+                    ordered = sorted(points, reverse=direction == "down")
+                    out[(study, scan, direction)] = Sweep(study, scan, direction, tuple(ordered))
+        return out
+
+    def study_sweeps(self, study: str) -> list[Sweep]:
+        return [sweep for (name, _, _), sweep in sorted(self.sweeps.items()) if name == study]
+
+    def sweep_steps(self, study: str, scan: str, direction: str) -> list[dict]:
+        """The steps of a sweep, in order: Gamma, the point's scene, the replica files
+        of the previous point of the sweep that the step is seeded from."""
+        sweep = self.sweeps[(study, scan, direction)]
+        replicas = self.study_replicas(study)
+        steps = []
+        for i, point in enumerate(sweep.points):
+            previous = sweep.points[i - 1] if i else None
+            seeds = [] if previous is None or not self.continuations[study]["seeds"] else [
+                {"run": self.run_file("runs", previous, r), "summary": self.run_file("summaries", previous, r)}
+                for r in range(replicas)]
+            steps.append({"Gamma": point.Gamma, "scene": self.scenes[point], "seeds": seeds})
+        return steps
 
     def targets(self) -> list[str]:
         """Every figure, and every run and summary: they are results too, so a
         missing or damaged one is rebuilt."""
         figures = [f"results/figures/{figure}.{ext}" for figure in FIGURES for ext in ("pdf", "png")]
         batches = [f"results/{stage}/{scan}/{bin}" for stage in STAGES for scan, bin in sorted(self.batches)]
-        return figures + batches
+        sweeps = [sweep.folder for _, sweep in sorted(self.sweeps.items())]
+        return figures + batches + sweeps

@@ -45,4 +45,4 @@ def stage_hashes(package: Path = PACKAGE) -> dict[str, str]:
 
 def figure_hash(figure: str, package: Path = PACKAGE) -> str:
     """A figure's own module and the figures' shared helpers."""
-    return source_hash("figures/__init__.py", f"figures/{figure}.py", package=package)
+    return source_hash("figures/__init__.py", "figures/phase_cells.py", f"figures/{figure}.py", package=package)
