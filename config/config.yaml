@@ -142,18 +142,23 @@ accuracy:
       - [wall, 1.0, 0.0]
       - [wall, 1.0, 0.5]
       - [grain, 1.0, 0.0]
-  steady_state:       # (b) one point's steady state against a tight-tolerance run
-    Gamma: 20.0       # the point; the rest of the scene is granpipe.scene's defaults
-    N: 5
+  steady_state:       # (b) one point's steady state as statistics over replicas
+    Gamma: 19.0       # the point, where n = 2, 3 and disorder coexist; the rest of
+    N: 5              # the scene is granpipe.scene's defaults
     phi: 0.5
     frequency_Hz: 50.0
-    periods: 1000
-    transient_periods: 500
-    contact_steps: [16, 24, 32, 40, 64, 128]
-    dt_s: [4.0e-8, 2.0e-8, 1.0e-8]
-    verlet_periods: 100           # Verlet costs ~100x: fewer periods
-    verlet_transient_periods: 50
-    reference_contact_steps: 512  # the reference run
+    periods: 600
+    transient_periods: 300
+    replicas: 16                  # the same starts for every setting and the reference
+    contact_steps: [16, 32, 64, 128]
+    dt_s: [4.0e-8]
+    verlet_replicas: 4            # Verlet costs ~100x: fewer starts ...
+    verlet_periods: 300           # ... and periods
+    verlet_transient_periods: 150
+    reference_contact_steps: 256  # the reference
+    seed: 20261216
+    min_state_periods: 100
+    bootstrap: 500
 
 # Presentation options of each figure (restyling reruns only that figure).
 figures:

@@ -69,11 +69,16 @@ accuracy:            # two settings per integrator, a few periods
     frequency_Hz: 50.0
     periods: 20
     transient_periods: 10
+    replicas: 3
     contact_steps: [16, 40]
     dt_s: [2.0e-8]
+    verlet_replicas: 1
     verlet_periods: 10
     verlet_transient_periods: 5
     reference_contact_steps: 128
+    seed: 1
+    min_state_periods: 5
+    bootstrap: 20
 
 figures:
   fig2_positions:

@@ -11,19 +11,22 @@ Two ladders, each a pure function returning a Dataset (variables registered in
     grain-grain case is run with ``closed_form_pairs = false``: a closed-form
     pair is exact to rounding, and the ladder measures the integrated contact.
 :func:`steady_state_ladder` (b)
-    one point's steady state (Gamma, N, phi, f: the result's attributes
-    name it) against a tight-tolerance event run: relative error of the mean
-    energy (kinetic plus elastic, over the recorded periods), total-variation
-    distance of the impact-count histograms (both walls pooled) and the
-    largest error of the mean phase of each wall's largest impact. Dim
-    ``steady_setting``. Verlet points run ``verlet_periods`` (fewer, so the
-    study's ladder takes a few minutes on 2 cores): their error includes the
-    statistical error of the shorter window, which is what a user of that
-    budget gets. The runs are chaotic, and the study's point (Gamma = 20,
-    N = 5, phi = 0.5, f = 50 Hz) holds more than one locked state (n = 3 and
-    4): a setting that settles in the other state shows an energy error of
-    ~30 % and a histogram distance near 1, which says which state, not how
-    accurate.
+    one point's steady state (Gamma, N, phi, f: the result's attributes name
+    it) measured as statistics over replicas, never on one trajectory: the
+    chain is chaotic and multistable, so a single run measures which state a
+    setting lands in, not how accurately it integrates. Each setting runs the
+    same seeded starts (granpipe.starts) as a fine event reference; every run
+    is mapped to the state it ends in (granpipe.analysis.states). Errors: the
+    largest relative error of the mean E_t of a state that both the setting
+    and the reference visit, the largest error of such a state's mean impact
+    phase, and the total-variation distance between their state fractions
+    (the unresolved share included), each with a 95 % bootstrap interval
+    over the replicas. The attribute ``fraction_distance_null_95`` is the
+    distance that two resamples of the reference itself reach: fractions
+    closer than that are not resolved by this many replicas. Verlet settings
+    run ``verlet_replicas`` starts for ``verlet_periods`` (they cost ~100x).
+    Dims ``steady_setting`` and ``steady_outcome`` (the states, then
+    "unresolved").
 :func:`accuracy_cost`
     both, merged into one Dataset.
 
@@ -43,11 +46,14 @@ collision_overlap_error        setting, case   1      relative error of the peak
 collision_wall_clock           setting, case   s      wall time of the collision run
 steady_integrator, _dt,        setting         1, s   as above, and periods simulated
 _contact_steps, _periods
-steady_energy                  setting         J      mean energy over the recorded periods
-steady_energy_error            setting         1      relative to the reference run
-steady_impact_histogram_error  setting         1      total-variation distance of histograms
-steady_impact_phase_error      setting         1      largest |mean phase - reference|
-steady_wall_clock              setting         s      wall time of the run
+steady_replicas                setting         1      starts run for the setting
+steady_energy_error            setting         1      largest relative E_t error of a shared state
+steady_phase_error             setting         1      largest mean-phase error of a shared state
+steady_fraction_distance       setting         1      TV distance of the state fractions
+steady_*_low, steady_*_high    setting         1      95 % bootstrap interval of each error
+steady_shared_states           setting         1      states both the setting and the reference visit
+steady_fraction                setting, outc.  1      fraction of the starts per state
+steady_wall_clock              setting         s      mean wall time of a run
 =============================  ==============  =====  =====================================
 
 (setting is collision_setting or steady_setting, case is collision_case.)
@@ -61,10 +67,14 @@ from typing import Mapping, Sequence
 import numpy as np
 import xarray as xr
 
+from granpipe.analysis import summarize_run
+from granpipe.analysis.phase import circular_mean_phase
+from granpipe.analysis.states import Outcome, label_order, run_outcome
 from granpipe.collide import collide
 from granpipe.datasets import make_dataset
 from granpipe.scene import Scene
 from granpipe.simulate import simulate
+from granpipe.starts import replica_scene
 
 def _settings(dt_s: Sequence[float], contact_steps: Sequence[int]) -> list[tuple[str, dict]]:
     return ([("verlet", {"integrator": "verlet", "dt_s": float(dt)}) for dt in dt_s]
@@ -117,65 +127,126 @@ def collision_ladder(dt_s: Sequence[float], contact_steps: Sequence[int],
     return make_dataset(data, coords, {"title": "granpipe single-collision accuracy ladder"})
 
 
-def _steady_observables(ds: xr.Dataset, transient: int) -> tuple[float, np.ndarray, np.ndarray]:
-    """Mean energy [J], impact-count histogram (normalised) and mean largest-impact phase per wall."""
-    energy = float((ds.kinetic_energy.values[transient:] + ds.elastic_energy.values[transient:]).mean())
-    counts = ds.impact_count.values[transient:].ravel()
-    hist = np.bincount(counts, minlength=64)[:64] / max(len(counts), 1)
-    phase = np.nanmean(ds.largest_impact_phase.values[transient:], axis=0)
-    return energy, hist, phase
+def _replica_outcomes(base: Scene, integ: dict, periods: int, transient: int, replicas: int, seed: int,
+                      min_state_periods: int) -> tuple[list[Outcome], float]:
+    """Where each of ``replicas`` starts ends under one integrator setting, and the
+    mean wall time [s] of a run."""
+    scene = base.replace(integration={**integ, "periods": periods, "transient_periods": transient})
+    outcomes, wall = [], 0.0
+    for r in range(replicas):
+        ds = simulate(replica_scene(scene, seed, r), progress=False)
+        wall += ds.attrs["wall_clock_s"]
+        summary = summarize_run(ds, window=(transient, periods), energy_window=(transient, periods))
+        outcomes.append(run_outcome(summary, min_state_periods))
+    return outcomes, wall / replicas
+
+
+def _state_means(outcomes: Sequence[Outcome]) -> dict[str, tuple[float, np.ndarray]]:
+    """{label: (mean E_t [J], circular mean phase per wall)} of the resolved outcomes."""
+    means = {}
+    for label in {o.label for o in outcomes if o.resolved}:
+        mine = [o for o in outcomes if o.label == label]
+        phases = np.array([o.mean_impact_phase for o in mine])
+        means[label] = (float(np.mean([o.E_t_J for o in mine])),
+                        np.array([circular_mean_phase(phases[:, w])[0] for w in range(phases.shape[1])]))
+    return means
+
+
+def _fractions(outcomes: Sequence[Outcome], labels: Sequence[str]) -> np.ndarray:
+    """Fraction of the outcomes per label, the unresolved ones last."""
+    names = [o.label or "unresolved" for o in outcomes]
+    return np.array([names.count(label) for label in [*labels, "unresolved"]]) / max(len(names), 1)
+
+
+def steady_errors(setting: Sequence[Outcome], reference: Sequence[Outcome],
+                  labels: Sequence[str]) -> tuple[float, float, float, int]:
+    """(largest relative error of a shared state's E_t, largest error of its mean
+    phase [periods], total-variation distance of the state fractions, shared states)."""
+    mine, ref = _state_means(setting), _state_means(reference)
+    shared = sorted(set(mine) & set(ref))
+    energy = max((abs(mine[s][0] / ref[s][0] - 1.0) for s in shared), default=math.nan)
+    phase = max((float(np.nanmax(np.abs((mine[s][1] - ref[s][1] + 0.5) % 1.0 - 0.5))) for s in shared),
+                default=math.nan)
+    distance = 0.5 * float(np.abs(_fractions(setting, labels) - _fractions(reference, labels)).sum())
+    return energy, phase, distance, len(shared)
+
+
+def _bootstrap(setting: Sequence[Outcome], reference: Sequence[Outcome], labels: Sequence[str],
+               rng: np.random.Generator, draws: int) -> np.ndarray:
+    """(draws, 3) errors of steady_errors over resamples of both sets of replicas."""
+    out = np.full((draws, 3), math.nan)
+    for b in range(draws):
+        s = [setting[i] for i in rng.integers(0, len(setting), len(setting))]
+        r = [reference[i] for i in rng.integers(0, len(reference), len(reference))]
+        out[b] = steady_errors(s, r, labels)[:3]
+    return out
 
 
 def steady_state_ladder(*, Gamma: float, N: int, phi: float, frequency_Hz: float, periods: int,
-                        transient_periods: int, contact_steps: Sequence[int], dt_s: Sequence[float],
-                        verlet_periods: int, verlet_transient_periods: int,
-                        reference_contact_steps: int) -> xr.Dataset:
-    """Steady-state observables vs a tight-tolerance event run (see the module docstring).
+                        transient_periods: int, replicas: int, contact_steps: Sequence[int],
+                        dt_s: Sequence[float], verlet_replicas: int, verlet_periods: int,
+                        verlet_transient_periods: int, reference_contact_steps: int, seed: int,
+                        min_state_periods: int, bootstrap: int) -> xr.Dataset:
+    """Steady-state statistics of each setting over replicas against a fine event run
+    (see the module docstring).
 
     The point: Gamma [1], N, phi [1], frequency_Hz [Hz], the rest of the scene
-    granpipe.scene's defaults. Event settings run ``periods``
-    (``transient_periods`` of them unrecorded), Verlet settings
-    ``verlet_periods``. Returns dim steady_setting; the attributes Gamma, N,
-    phi and f name the point.
+    granpipe.scene's defaults. Each event setting and the reference (event at
+    ``reference_contact_steps``) run the same ``replicas`` starts
+    (granpipe.starts, ``seed``) for ``periods`` periods; Verlet settings the
+    first ``verlet_replicas`` of them for ``verlet_periods``. ``bootstrap``
+    resamples give the 95 % intervals. Returns dim steady_setting; the
+    attributes name the point and the reference.
     """
     base = Scene.from_dict({"grains": {"N": N}, "tube": {"phi": phi},
                             "drive": {"Gamma": Gamma, "frequency_Hz": frequency_Hz},
                             "observables": {"episodes": False}})
-
-    def run(integ: dict, n_periods: int, transient: int) -> tuple[xr.Dataset, int]:
-        scene = base.replace(integration={**integ, "periods": n_periods,
-                                          "transient_periods": transient})
-        return simulate(scene, progress=False), transient
-
     settings = _settings(dt_s, contact_steps)
     for _, integ in settings[:1] + settings[-1:]:
-        run(integ, 2, 1)  # load each kernel before timing
-    ref_ds, ref_tr = run({"integrator": "event", "contact_steps": reference_contact_steps},
-                         periods, transient_periods)
-    ref_energy, ref_hist, ref_phase = _steady_observables(ref_ds, ref_tr)
-    out = {name: np.full(len(settings), math.nan) for name in
-           ("steady_energy", "steady_energy_error", "steady_impact_histogram_error",
-            "steady_impact_phase_error", "steady_wall_clock")}
-    n_periods = np.zeros(len(settings), dtype=np.int64)
-    for i, (name, integ) in enumerate(settings):
-        if name == "verlet":
-            ds, tr = run(integ, verlet_periods, verlet_transient_periods)
-        else:
-            ds, tr = run(integ, periods, transient_periods)
-        energy, hist, phase = _steady_observables(ds, tr)
-        out["steady_energy"][i] = energy
-        out["steady_energy_error"][i] = abs(energy / ref_energy - 1.0)
-        out["steady_impact_histogram_error"][i] = 0.5 * np.abs(hist - ref_hist).sum()
-        out["steady_impact_phase_error"][i] = float(np.nanmax(np.abs(phase - ref_phase)))
-        out["steady_wall_clock"][i] = ds.attrs["wall_clock_s"]
-        n_periods[i] = ds.sizes["period"]
-    data = {**_setting_columns("steady", settings), "steady_periods": n_periods, **out}
+        simulate(base.replace(integration={**integ, "periods": 2, "transient_periods": 1}), progress=False)
+    reference, ref_wall = _replica_outcomes(base, {"integrator": "event", "contact_steps": reference_contact_steps},
+                                            periods, transient_periods, replicas, seed, min_state_periods)
+    runs = [_replica_outcomes(base, integ, verlet_periods, verlet_transient_periods, verlet_replicas, seed,
+                              min_state_periods) if name == "verlet"
+            else _replica_outcomes(base, integ, periods, transient_periods, replicas, seed, min_state_periods)
+            for name, integ in settings]
+    labels = label_order(o.label for outcomes, _ in runs + [(reference, 0)] for o in outcomes if o.resolved)
+    rng = np.random.default_rng(seed)
+    out = {name: np.full(len(settings), math.nan) for name in (
+        "steady_energy_error", "steady_phase_error", "steady_fraction_distance", "steady_wall_clock",
+        *(f"steady_{q}_{end}" for q in ("energy_error", "phase_error", "fraction_distance")
+          for end in ("low", "high")))}
+    out["steady_shared_states"] = np.zeros(len(settings), dtype=np.int64)
+    out["steady_replicas"] = np.zeros(len(settings), dtype=np.int64)
+    out["steady_periods"] = np.zeros(len(settings), dtype=np.int64)
+    fractions = np.zeros((len(settings), len(labels) + 1))
+    for i, ((name, _), (outcomes, wall)) in enumerate(zip(settings, runs)):
+        energy, phase, distance, shared = steady_errors(outcomes, reference, labels)
+        draws = _bootstrap(outcomes, reference, labels, rng, bootstrap)
+        for k, q in enumerate(("energy_error", "phase_error", "fraction_distance")):
+            out[f"steady_{q}"][i] = (energy, phase, distance)[k]
+            finite = draws[:, k][np.isfinite(draws[:, k])]
+            if finite.size:
+                out[f"steady_{q}_low"][i], out[f"steady_{q}_high"][i] = np.percentile(finite, [2.5, 97.5])
+        out["steady_shared_states"][i] = shared
+        out["steady_wall_clock"][i] = wall
+        out["steady_replicas"][i] = len(outcomes)
+        out["steady_periods"][i] = verlet_periods if name == "verlet" else periods
+        fractions[i] = _fractions(outcomes, labels)
+    null = np.array([steady_errors([reference[j] for j in rng.integers(0, replicas, replicas)],
+                                   [reference[j] for j in rng.integers(0, replicas, replicas)], labels)[2]
+                     for _ in range(bootstrap)])
+    data = {**_setting_columns("steady", settings), **out, "steady_fraction": fractions}
+    coords = {"steady_setting": np.arange(len(settings)),
+              "steady_outcome": np.array([*labels, "unresolved"])}
     attrs = {"title": "granpipe steady-state accuracy ladder", "Gamma": Gamma, "N": N, "phi": phi,
-             "f": frequency_Hz,
-             "reference_contact_steps": reference_contact_steps,
-             "reference_energy_J": ref_energy, "reference_wall_clock_s": ref_ds.attrs["wall_clock_s"],
-             "reference_mean_impact_phase": ref_phase.tolist()}
-    return make_dataset(data, {"steady_setting": np.arange(len(settings))}, attrs)
+             "f": frequency_Hz, "reference_contact_steps": reference_contact_steps, "replicas": replicas,
+             "reference_wall_clock_s": ref_wall,
+             "reference_fractions": _fractions(reference, labels).tolist(),
+             "fraction_distance_null_95": float(np.percentile(null, 95)),
+             "fraction_distance_note": "95th percentile of the distance between two resamples of the "
+                                       "reference's own replicas: smaller distances are not resolved"}
+    return make_dataset(data, coords, attrs)
 
 
 def accuracy_cost(collisions: Mapping[str, object], steady_state: Mapping[str, object]) -> xr.Dataset:

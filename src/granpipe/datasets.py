@@ -307,17 +307,23 @@ register("collision_restitution_error", _collision, "1", "relative error of the 
 register("collision_overlap_error", _collision, "1", "relative error of the peak overlap",
          "against (5 mu v^2 / (4 k))^(2/5)")
 register("collision_wall_clock", _collision, "s", "wall time of the single-collision run")
-register("steady_periods", ("steady_setting",), "1", "periods simulated for the setting")
-register("steady_energy", ("steady_setting",), "J", "mean chain energy over the recorded periods",
-         "period-averaged kinetic plus elastic energy")
-register("steady_energy_error", ("steady_setting",), "1", "relative error of the mean energy",
-         "against the tight-tolerance event run")
-register("steady_impact_histogram_error", ("steady_setting",), "1",
-         "total-variation distance of the impact-count histograms",
-         "impacts per period and wall, both walls pooled, against the tight-tolerance event run")
-register("steady_impact_phase_error", ("steady_setting",), "1",
-         "error of the mean largest-impact phase", "largest over the two walls, in periods")
-register("steady_wall_clock", ("steady_setting",), "s", "wall time of the run")
+register("steady_outcome", ("steady_outcome",), "1", "state label (granpipe.analysis.states), or unresolved")
+register("steady_periods", ("steady_setting",), "1", "periods simulated in each run of the setting")
+register("steady_replicas", ("steady_setting",), "1", "starts run for the setting",
+         "seeded random starts, replica 0 the paper's (granpipe.starts)")
+register("steady_shared_states", ("steady_setting",), "1", "states that both the setting and the reference visit")
+for _name, _long in (("energy_error", "largest relative error of the mean E_t of a shared state"),
+                     ("phase_error", "largest error of the mean largest-impact phase of a shared state"),
+                     ("fraction_distance", "total-variation distance between the state fractions")):
+    _desc = "against the fine event reference over the same starts"
+    register(f"steady_{_name}", ("steady_setting",), "1", _long, _desc)
+    register(f"steady_{_name}_low", ("steady_setting",), "1", f"{_long}: lower end of the 95 % interval",
+             "bootstrap over the replicas of the setting and of the reference")
+    register(f"steady_{_name}_high", ("steady_setting",), "1", f"{_long}: upper end of the 95 % interval",
+             "bootstrap over the replicas of the setting and of the reference")
+register("steady_fraction", ("steady_setting", "steady_outcome"), "1", "fraction of the starts ending in each state",
+         "the unresolved share last")
+register("steady_wall_clock", ("steady_setting",), "s", "mean wall time of a run of the setting")
 
 # --- coexisting states (granpipe.analysis.states) -----------------------------
 _SWEEP = ("Gamma", "phi", "N", "f")

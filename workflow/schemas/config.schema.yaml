@@ -202,11 +202,12 @@ properties:
               minItems: 3
               maxItems: 3
       steady_state:
-        description: (b) one point's steady state against a tight-tolerance event run
+        description: (b) one point's steady-state statistics over replicas against a fine event run
         type: object
         additionalProperties: false
-        required: [Gamma, N, phi, frequency_Hz, periods, transient_periods, contact_steps,
-                   dt_s, verlet_periods, verlet_transient_periods, reference_contact_steps]
+        required: [Gamma, N, phi, frequency_Hz, periods, transient_periods, replicas, contact_steps,
+                   dt_s, verlet_replicas, verlet_periods, verlet_transient_periods,
+                   reference_contact_steps, seed, min_state_periods, bootstrap]
         properties:
           Gamma: {type: number, exclusiveMinimum: 0, description: "A (2 pi f)^2 / g"}
           N: {type: integer, minimum: 1, description: number of grains}
@@ -216,6 +217,11 @@ properties:
           transient_periods: {type: integer, minimum: 0, description: of those, not recorded}
           contact_steps: {$ref: "#/$defs/event_steps"}
           dt_s: {$ref: "#/$defs/verlet_steps"}
+          replicas: {type: integer, minimum: 1, description: starts run by each event setting}
+          verlet_replicas: {type: integer, minimum: 1, description: starts run by each Verlet setting}
+          seed: {type: integer, minimum: 0, description: seeds the starts (granpipe.starts)}
+          min_state_periods: {type: integer, minimum: 1, description: "shortest final state [periods]"}
+          bootstrap: {type: integer, minimum: 1, description: resamples for the 95 % intervals}
           verlet_periods: {type: integer, minimum: 1, description: periods of each Verlet run}
           verlet_transient_periods: {type: integer, minimum: 0}
           reference_contact_steps: {type: integer, minimum: 1, description: the reference event run}

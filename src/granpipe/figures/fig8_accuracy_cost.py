@@ -2,10 +2,15 @@
 
 (a) single collisions against their closed form: the largest relative error
 over the collision cases versus the wall time of all cases, per error kind;
-(b) one point's steady state (the ladder's attributes name it) against a
-tight-tolerance run: error of the mean energy, of the impact-count histogram
-and of the mean impact phase versus the wall time per 1000 periods. Each point is one step (Verlet, dt) or
-one resolution (event, steps per contact), labelled with it.
+(b) one point's steady state (the ladder's attributes name it) as
+statistics over replicas against a fine event reference run from the same
+starts: the relative error of a shared state's mean E_t, the error of its
+mean impact phase and the total-variation distance of the state fractions,
+with 95 % bootstrap intervals, versus the wall time per 1000 periods; the
+grey band is the fraction distance that two resamples of the reference
+itself reach, below which a difference in fractions is not resolved. Each
+point is one step (Verlet, dt) or one resolution (event, steps per contact),
+labelled with it.
 """
 
 from __future__ import annotations
@@ -18,9 +23,9 @@ COLOURS = {"verlet": "tab:blue", "event": "tab:red"}
 COLLISION_ERRORS = {"collision_duration_error": ("duration", "o"),
                     "collision_restitution_error": ("velocity restitution", "s"),
                     "collision_overlap_error": ("peak overlap", "^")}
-STEADY_ERRORS = {"steady_energy_error": ("mean energy (relative)", "o"),
-                 "steady_impact_histogram_error": ("impact-count histogram (TV distance)", "s"),
-                 "steady_impact_phase_error": ("mean impact phase (periods)", "^")}
+STEADY_ERRORS = {"steady_energy_error": ("E_t of a shared state (relative)", "o"),
+                 "steady_phase_error": ("impact phase of a shared state (periods)", "^"),
+                 "steady_fraction_distance": ("state fractions (TV distance)", "s")}
 
 
 def _setting_labels(ladder, prefix):
@@ -54,6 +59,9 @@ def _panel(ax, ladder, prefix, cost, errors):
                 error = np.nanmax(error, axis=1)  # the worst collision case
             ax.plot(cost[order], error[order], marker=marker, ms=4, color=COLOURS[name],
                     ls="-" if k == 0 else ":", lw=0.8)
+            if f"{var}_low" in ladder:
+                low, high = ladder[f"{var}_low"].values[order], ladder[f"{var}_high"].values[order]
+                ax.vlines(cost[order], _positive(low), _positive(high), color=COLOURS[name], lw=0.6)
             if k == 0:
                 for i in order:
                     ax.annotate(labels[i], (cost[i], error[i]), xytext=(3, 3), textcoords="offset points",
@@ -76,9 +84,12 @@ def plot(ladder):
     ax_a.set_ylabel("largest relative error over the cases")
     ax_a.set_title("(a) single collisions vs closed form")
     steady_cost = ladder["steady_wall_clock"].values * 1000.0 / ladder["steady_periods"].values
+    ax_b.axhspan(1e-12, float(ladder.attrs["fraction_distance_null_95"]), color="0.9", lw=0,
+                 label="fractions: not resolved by the replicas")
     _panel(ax_b, ladder, "steady", steady_cost, STEADY_ERRORS)
-    ax_b.set_xlabel("wall time per 1000 periods (s)")
-    ax_b.set_ylabel("error against the reference run")
-    ax_b.set_title(f"(b) steady state, {_point_label(ladder.attrs)}")
+    ax_b.set_xlabel("wall time per 1000 periods of one run (s)")
+    ax_b.set_ylabel("error against the reference (95 % bootstrap intervals)")
+    ax_b.set_title(f"(b) steady state over {int(ladder.attrs['replicas'])} starts, {_point_label(ladder.attrs)}",
+                   fontsize=8)
     fig.suptitle("What accuracy costs: Verlet (fixed step dt) and event (steps per contact)")
     return fig
