@@ -36,6 +36,8 @@ TINY = {
         "observables": {"energy": True, "impacts": True, "episodes": True},
     },
     "analysis": {"window": [2, 4], "energy_window": [3, 4]},
+    "replicas": {"seed": 7, "velocity_scale": 1.0},
+    "states": {"min_state_periods": 1},
     # one Gamma per batch, so that a test sees exactly the points that changed
     "batching": {"Gamma_bin_width": 1.0},
     "studies": {
@@ -47,15 +49,19 @@ TINY = {
         "fig5_energy": {"grid": {"Gamma": [20], "phi": [0.5], "N": [2, 5], "f": [50]}},
         "fig6_phase_diagram_phi": {"grid": {"Gamma": [20], "phi": [0.4, 0.5], "N": [5], "f": [50]}},
         "fig7_phase_diagram_N": {"grid": {"Gamma": [20, 24], "phi": [0.5], "N": [1, 2], "f": [25, 50]}},
+        "coexistence": {"grid": {"Gamma": [20, 22], "phi": [0.5], "N": [2], "f": [50]}, "replicas": 2,
+                        "continuation": {"directions": ["up", "down"], "periods_per_step": 4, "window": [2, 4],
+                                         "energy_window": [3, 4], "seeds": True}},
     },
     # the CI smoke ladder (a few seconds), as config/smoke.yaml has it
     "accuracy": yaml.safe_load((REPO / "config" / "smoke.yaml").read_text())["accuracy"],
     "figures": {"fig2_positions": {"periods": [3, 4]}, "fig3_phase": {},
                 "fig4_collisions": {"closeup_periods": 0.01}, "fig5_energy": {},
-                "fig6_phase_diagram_phi": {}, "fig7_phase_diagram_N": {}, "fig8_accuracy_cost": {}},
-    "resources": {"simulate": {"runtime_per_point": 1, "mem_mb": 500},
-                  **{name: {"runtime": 1, "mem_mb": 500}
-                     for name in ("summarize", "aggregate", "accuracy", "figure")}},
+                "fig6_phase_diagram_phi": {}, "fig7_phase_diagram_N": {}, "fig8_accuracy_cost": {},
+                "fig9_hysteresis": {}},
+    "resources": {"simulate": {"runtime_per_run": 1, "mem_mb": 500},
+                  "continuation": {"runtime_per_step": 1, "mem_mb": 500},
+                  **{name: {"runtime": 1, "mem_mb": 500} for name in ("aggregate", "accuracy", "figure")}},
 }
 
 
@@ -150,8 +156,9 @@ def numba_cache(tmp_path_factory):
     return tmp_path_factory.mktemp("numba")
 
 
-# Two batches simulated and summarized for real (verlet, 4 periods: seconds).
+# Two batches simulated and summarised for real (verlet, 4 periods: seconds).
 REAL_TARGETS = ("results/summaries/f50_N5_phi0.5/b016", "results/summaries/f50_N5_phi0.5/b020")
+RUN = "G20_r0.nc"  # replica 0 of the point Gamma = 20 in its batch
 
 
 @pytest.fixture(scope="module")
@@ -239,7 +246,6 @@ def test_changing_one_gamma_reruns_its_point_and_dependants(done):
     done.write_config(with_change(TINY, lambda c: c["studies"]["fig3_phase"]["grid"].update(Gamma=[17, 20])))
     assert done.planned() == Counter({
         ("simulate", batch("f50_N5_phi0.5", 17)): 1,
-        ("summarize", batch("f50_N5_phi0.5", 17)): 1,
         ("aggregate", "study=fig3_phase"): 1,
         ("fit_phase", ""): 1,
         ("fig3_phase", ""): 1,
@@ -249,9 +255,29 @@ def test_changing_one_gamma_reruns_its_point_and_dependants(done):
 def test_adding_one_n_reruns_only_its_points(done):
     done.write_config(with_change(TINY, lambda c: c["studies"]["fig7_phase_diagram_N"]["grid"].update(N=[1, 2, 3])))
     new = [f"f{f}_N3_phi0.5" for f in (25, 50)]
-    expected = Counter({(rule, batch(scan, g)): 1 for rule in ("simulate", "summarize")
-                        for scan in new for g in (20, 24)})
-    expected.update({("aggregate", "study=fig7_phase_diagram_N"): 1, ("fig7_phase_diagram_N", ""): 1})
+    expected = Counter({("simulate", batch(scan, g)): 1 for scan in new for g in (20, 24)})
+    expected.update({("aggregate_states", "study=fig7_phase_diagram_N"): 1, ("fig7_phase_diagram_N", ""): 1})
+    assert done.planned() == expected
+
+
+def test_more_replicas_rerun_the_study_s_batches_and_states_only(done):
+    done.write_config(with_change(TINY, lambda c: c["studies"]["fig6_phase_diagram_phi"].update(replicas=3)))
+    expected = Counter({("simulate", batch(f"f50_N5_phi{phi}", 20)): 1 for phi in (0.4, 0.5)})
+    expected.update({("aggregate_states", "study=fig6_phase_diagram_phi"): 1, ("fig6_phase_diagram_phi", ""): 1})
+    # the shared point (Gamma 20, phi 0.5) now holds 3 replicas: the studies reading its batch follow
+    expected.update({("aggregate", "study=fig3_phase"): 1, ("fit_phase", ""): 1, ("fig3_phase", ""): 1,
+                     ("aggregate", "study=fig5_energy"): 1, ("fig5_energy", ""): 1,
+                     ("fig2_positions", ""): 1, ("fig4_collisions", ""): 1})
+    assert done.planned() == expected
+
+
+def test_a_longer_continuation_step_reruns_the_sweeps_only(done):
+    done.write_config(with_change(TINY, lambda c: c["studies"]["coexistence"]["continuation"].update(
+        periods_per_step=5)))
+    expected = Counter({("continuation", f"study=coexistence, scan=f50_N2_phi0.5, direction={d}"): 1
+                        for d in ("up", "down")})
+    expected.update({("aggregate_states", "study=coexistence"): 1, ("fig5_energy", ""): 1,
+                     ("fig9_hysteresis", ""): 1})
     assert done.planned() == expected
 
 
@@ -269,9 +295,8 @@ def test_editing_a_kernel_reruns_every_simulation(done):
     kernel.write_text(kernel.read_text() + "\n# an edit\n")
     planned = done.planned()
     simulated = {where for rule, where in planned if rule == "simulate"}
-    summarized = {where for rule, where in planned if rule == "summarize"}
-    assert simulated and simulated == summarized
     assert len(simulated) == len(list((done.root / "results" / "runs").glob("*/*")))
+    assert sum(rule == "continuation" for rule, _ in planned) == 2
 
 
 @pytest.mark.slow
@@ -280,11 +305,11 @@ def test_smoke_config_runs_end_to_end(tmp_path):
     work = Workflow.create(tmp_path, yaml.safe_load((REPO / "config" / "smoke.yaml").read_text()))
     work.snakemake(cores=2)
     for name in ("fig2_positions", "fig3_phase", "fig4_collisions", "fig5_energy",
-                 "fig6_phase_diagram_phi", "fig7_phase_diagram_N", "fig8_accuracy_cost"):
+                 "fig6_phase_diagram_phi", "fig7_phase_diagram_N", "fig8_accuracy_cost", "fig9_hysteresis"):
         for ext in ("pdf", "png"):
             assert (tmp_path / "results" / "figures" / f"{name}.{ext}").stat().st_size > 0
     # Gamma = 20 serves Figs. 2 to 6: one run, recording what Figs. 2 and 4 both asked for
-    (shared,) = (tmp_path / "results" / "runs").glob("f50_N5_phi0.5/*/G20.nc")
+    (shared,) = (tmp_path / "results" / "runs").glob(f"f50_N5_phi0.5/*/{RUN}")
     observables = json.loads(open_dataset(shared).attrs["scene"])["observables"]
     assert observables["trajectory_windows"] == [[38.0, 40.0], [39.0, 40.0]]
     assert observables["trajectory_interval_s"] == 1.0e-6
@@ -295,13 +320,12 @@ def test_damaged_run_file_is_planned_and_a_dry_run_deletes_nothing(done):
     the dry run that says so leaves the file as it is; a sound batch stays done."""
     runs = sorted((done.root / "results" / "runs").glob("*/*"))
     damaged_batch, sound_batch = runs[0], runs[1]
-    damaged = damaged_batch / "G20.nc"
+    damaged = damaged_batch / f"G{int(damaged_batch.name[1:])}_r0.nc"  # bins of width 1
     damaged.write_bytes(b"\x89HDF\r\n\x1a\n" + b"\0" * 64)  # cut-off HDF5
     out = done.dry_run()
     jobs = done.planned()
     scan, bin_ = damaged_batch.parts[-2:]
     assert jobs[("simulate", f"scan={scan}, bin={bin_}")] == 1
-    assert jobs[("summarize", f"scan={scan}, bin={bin_}")] == 1
     assert f"{damaged.relative_to(done.root)} is damaged" in out
     assert damaged.read_bytes() == b"\x89HDF\r\n\x1a\n" + b"\0" * 64
     assert not any(rule == "simulate" and f"bin={sound_batch.name}" in where and sound_batch.parent.name in where
@@ -331,8 +355,8 @@ def test_only_a_real_run_removes_temporary_files_and_only_those_of_gone_writers(
     whose writer is gone: this host's with a dead pid, another host's a day
     old. A live writer's file, and a young one of another host, stay."""
     runs = ran.root / "results" / "runs" / "f50_N5_phi0.5" / "b020"
-    dead = _leftover(runs, "G20.nc", _dead_pid())
-    alive = _leftover(runs, "G21.nc", os.getpid())
+    dead = _leftover(runs, RUN, _dead_pid())
+    alive = _leftover(runs, "G21_r0.nc", os.getpid())
     foreign_young = _leftover(runs, "G22.nc", 12345, host="node-elsewhere")
     foreign_old = _leftover(runs, "G23.nc", 12345, host="node-gone")
     old = time.time() - 2 * 24 * 3600
@@ -341,11 +365,11 @@ def test_only_a_real_run_removes_temporary_files_and_only_those_of_gone_writers(
         ran.snakemake(*flags, *REAL_TARGETS)
         assert all(p.exists() for p in (dead, alive, foreign_young, foreign_old)), flags
     assert "Nothing to be done" in ran.dry_run(*REAL_TARGETS)  # a temporary file is nobody's output
-    proc = ran.snakemake(REAL_TARGETS[0], "--forcerun", "summarize")  # a real run, one job
+    proc = ran.snakemake(REAL_TARGETS[0], "--forcerun", "simulate")  # a real run, one job
     assert f"removed {dead.relative_to(ran.root)}" in proc.stderr, proc.stderr
     assert not dead.exists() and not foreign_old.exists()
     assert alive.exists() and foreign_young.exists()
-    assert {p.name for p in runs.glob("*.nc")} == {"G20.nc"}  # the finished file beside them stays
+    assert {p.name for p in runs.glob("*.nc")} == {RUN}  # the finished file beside them stays
 
 
 _PAUSED_WRITER = """
@@ -387,13 +411,13 @@ def test_concurrent_runs_and_a_write_in_progress_lose_nothing(ran, tmp_path):
             for target_ in REAL_TARGETS]
     outputs = [proc.communicate(timeout=300)[0] for proc in runs]
     assert [proc.returncode for proc in runs] == [0, 0], "\n".join(outputs)
-    assert all("2 of 2 steps (100%) done" in out for out in outputs), "\n".join(outputs)
+    assert all("1 of 1 steps (100%) done" in out for out in outputs), "\n".join(outputs)
     assert temporary.exists(), "a workflow run removed the temporary file of a write in progress"
     go.touch()
     assert writer.wait(timeout=60) == 0, writer.stderr.read()
     assert open_dataset(target).attrs["title"] == "a write in progress"
     for stage in ("runs", "summaries"):  # every point's file is there, whole, and nothing else
-        for batch, point in (("b016", "G16.nc"), ("b020", "G20.nc")):
+        for batch, point in (("b016", "G16_r0.nc"), ("b020", RUN)):
             folder = ran.root / "results" / stage / "f50_N5_phi0.5" / batch
             assert sorted(p.name for p in folder.iterdir()) == [".snakemake_timestamp", point]
             open_dataset(folder / point)
@@ -403,18 +427,29 @@ def test_concurrent_runs_and_a_write_in_progress_lose_nothing(ran, tmp_path):
 def test_damaged_output_is_rebuilt_in_the_same_run(ran):
     """A real run finds a truncated run file, reruns its batch before the
     summary reads it, and leaves the other batch alone: one run suffices."""
-    damaged = ran.root / "results" / "runs" / "f50_N5_phi0.5" / "b020" / "G20.nc"
-    summary = ran.root / "results" / "summaries" / "f50_N5_phi0.5" / "b020" / "G20.nc"
-    sound = ran.root / "results" / "runs" / "f50_N5_phi0.5" / "b016" / "G16.nc"
-    sound_made, summary_made = sound.stat().st_mtime_ns, summary.stat().st_mtime_ns
+    damaged = ran.root / "results" / "runs" / "f50_N5_phi0.5" / "b020" / RUN
+    summary = ran.root / "results" / "summaries" / "f50_N5_phi0.5" / "b020" / RUN
+    sound = ran.root / "results" / "runs" / "f50_N5_phi0.5" / "b016" / "G16_r0.nc"
+    sound_made = sound.stat().st_mtime_ns
     whole = damaged.read_bytes()
     damaged.write_bytes(whole[: len(whole) // 2])
     proc = ran.snakemake(*REAL_TARGETS)
     assert "is damaged (truncated" in proc.stderr, proc.stderr
     assert open_dataset(damaged).sizes == open_dataset_from_bytes(whole).sizes
-    assert summary.stat().st_mtime_ns > summary_made
+    assert open_dataset(summary).attrs["scene"] == open_dataset(damaged).attrs["scene"]
     assert sound.stat().st_mtime_ns == sound_made
     assert "Nothing to be done" in ran.dry_run(*REAL_TARGETS)
+
+
+def test_a_new_point_in_a_batch_simulates_only_that_point(ran):
+    """Adding Gamma = 16.5 to Fig. 3 reruns the batch b016 (its params changed),
+    and the job takes Gamma = 16 from the store: one run simulated, not two."""
+    ran.write_config(with_change(TINY, lambda c: c["studies"]["fig3_phase"]["grid"].update(Gamma=[16, 16.5, 20])))
+    ran.snakemake(REAL_TARGETS[0])
+    log = (ran.root / "results" / "logs" / "simulate" / "f50_N5_phi0.5" / "b016.log").read_text()
+    assert "G16.5_r0.nc: simulated" in log and "G16_r0.nc: from the store" in log, log
+    folder = ran.root / "results" / "summaries" / "f50_N5_phi0.5" / "b016"
+    assert sorted(p.name for p in folder.glob("*.nc")) == ["G16.5_r0.nc", "G16_r0.nc"]
 
 
 def open_dataset_from_bytes(data: bytes):

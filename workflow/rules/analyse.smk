@@ -45,7 +45,9 @@ rule aggregate_states:
         runtime=rule_resources("aggregate")["runtime"],
         mem_mb=rule_resources("aggregate")["mem_mb"],
     params:
-        summaries=lambda wildcards: PLAN.study_replica_files("summaries", wildcards.study),
+        summaries=lambda wildcards: PLAN.study_replica_files(
+            "summaries", wildcards.study
+        ),
         sweeps=lambda wildcards: [s.folder for s in PLAN.study_sweeps(wildcards.study)],
         min_state_periods=config["states"]["min_state_periods"],
         sources=SOURCES["analysis"],

@@ -128,6 +128,18 @@ def checked(paths):
     return inputs
 
 
+def checked_outputs(*patterns):
+    """An input function that reads nothing and has the job's own damaged
+    outputs rebuilt (rebuild_damaged): a batch asked for by name, whose
+    files no other job of the run reads, is checked all the same."""
+
+    def inputs(wildcards):
+        rebuild_damaged([pattern.format(**wildcards) for pattern in patterns])
+        return []
+
+    return inputs
+
+
 def remove_killed_writes():
     """Temporary files of writes whose writer is gone (granpipe.tempfiles):
     once per real run, in the main process (onstart)."""

@@ -5,6 +5,8 @@
 
 
 rule simulate:
+    input:
+        checked_outputs("results/runs/{scan}/{bin}", "results/summaries/{scan}/{bin}"),
     output:
         runs=directory("results/runs/{scan}/{bin}"),
         summaries=directory("results/summaries/{scan}/{bin}"),
@@ -37,6 +39,7 @@ rule simulate:
 rule continuation:
     input:
         checked(lambda wildcards: sweep_inputs(wildcards)),
+        checked_outputs("results/continuation/{study}/{scan}/{direction}"),
     output:
         directory("results/continuation/{study}/{scan}/{direction}"),
     log:

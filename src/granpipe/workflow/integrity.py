@@ -53,9 +53,9 @@ def damage(path: str | Path) -> str | None:
 
 
 def damaged_files(path: str | Path) -> dict[Path, str]:
-    """{file: what is wrong} for a netCDF file, or for every one in a folder;
+    """{file: what is wrong} for a netCDF file, or for every one in a folder and its subfolders;
     a path that does not exist holds no damage (its job makes it)."""
     path = Path(path)
-    files = sorted(path.glob("*.nc")) if path.is_dir() else [path] if path.suffix == ".nc" else []
+    files = sorted(path.rglob("*.nc")) if path.is_dir() else [path] if path.suffix == ".nc" else []
     found = {file: damage(file) for file in files if file.exists()}
     return {file: why for file, why in found.items() if why}
