@@ -149,12 +149,12 @@ accuracy:
     frequency_Hz: 50.0
     periods: 600
     transient_periods: 300
-    replicas: 16                  # the same starts for every setting and the reference
+    replicas: 12                  # the same starts for every setting and the reference
     contact_steps: [16, 32, 64, 128]
     dt_s: [4.0e-8]
-    verlet_replicas: 4            # Verlet costs ~100x: fewer starts ...
-    verlet_periods: 300           # ... and periods
-    verlet_transient_periods: 150
+    verlet_replicas: 2            # Verlet costs ~100x: fewer starts ...
+    verlet_periods: 200           # ... and periods
+    verlet_transient_periods: 100
     reference_contact_steps: 256  # the reference
     seed: 20261216
     min_state_periods: 100

@@ -21,9 +21,9 @@ Two ladders, each a pure function returning a Dataset (variables registered in
     and the reference visit, the largest error of such a state's mean impact
     phase, and the total-variation distance between their state fractions
     (the unresolved share included), each with a 95 % bootstrap interval
-    over the replicas. The attribute ``fraction_distance_null_95`` is the
-    distance that two resamples of the reference itself reach: fractions
-    closer than that are not resolved by this many replicas. Verlet settings
+    over the replicas. ``steady_fraction_distance_null`` is the distance
+    that as many resampled starts of the reference itself reach from the
+    whole reference (95th percentile): closer fractions are not resolved. Verlet settings
     run ``verlet_replicas`` starts for ``verlet_periods`` (they cost ~100x).
     Dims ``steady_setting`` and ``steady_outcome`` (the states, then
     "unresolved").
@@ -50,6 +50,7 @@ steady_replicas                setting         1      starts run for the setting
 steady_energy_error            setting         1      largest relative E_t error of a shared state
 steady_phase_error             setting         1      largest mean-phase error of a shared state
 steady_fraction_distance       setting         1      TV distance of the state fractions
+steady_fraction_distance_null  setting         1      the distance the replicas cannot resolve
 steady_*_low, steady_*_high    setting         1      95 % bootstrap interval of each error
 steady_shared_states           setting         1      states both the setting and the reference visit
 steady_fraction                setting, outc.  1      fraction of the starts per state
@@ -182,6 +183,15 @@ def _bootstrap(setting: Sequence[Outcome], reference: Sequence[Outcome], labels:
     return out
 
 
+def _null_distance(reference: Sequence[Outcome], replicas: int, labels: Sequence[str],
+                   rng: np.random.Generator, draws: int) -> float:
+    """95th percentile of the fraction distance between ``replicas`` resampled
+    reference starts and the whole reference: what so many starts cannot resolve."""
+    distances = [steady_errors([reference[j] for j in rng.integers(0, len(reference), replicas)],
+                               reference, labels)[2] for _ in range(draws)]
+    return float(np.percentile(distances, 95))
+
+
 def steady_state_ladder(*, Gamma: float, N: int, phi: float, frequency_Hz: float, periods: int,
                         transient_periods: int, replicas: int, contact_steps: Sequence[int],
                         dt_s: Sequence[float], verlet_replicas: int, verlet_periods: int,
@@ -233,19 +243,15 @@ def steady_state_ladder(*, Gamma: float, N: int, phi: float, frequency_Hz: float
         out["steady_replicas"][i] = len(outcomes)
         out["steady_periods"][i] = verlet_periods if name == "verlet" else periods
         fractions[i] = _fractions(outcomes, labels)
-    null = np.array([steady_errors([reference[j] for j in rng.integers(0, replicas, replicas)],
-                                   [reference[j] for j in rng.integers(0, replicas, replicas)], labels)[2]
-                     for _ in range(bootstrap)])
+    out["steady_fraction_distance_null"] = np.array([
+        _null_distance(reference, int(k), labels, rng, bootstrap) for k in out["steady_replicas"]])
     data = {**_setting_columns("steady", settings), **out, "steady_fraction": fractions}
     coords = {"steady_setting": np.arange(len(settings)),
               "steady_outcome": np.array([*labels, "unresolved"])}
     attrs = {"title": "granpipe steady-state accuracy ladder", "Gamma": Gamma, "N": N, "phi": phi,
              "f": frequency_Hz, "reference_contact_steps": reference_contact_steps, "replicas": replicas,
              "reference_wall_clock_s": ref_wall,
-             "reference_fractions": _fractions(reference, labels).tolist(),
-             "fraction_distance_null_95": float(np.percentile(null, 95)),
-             "fraction_distance_note": "95th percentile of the distance between two resamples of the "
-                                       "reference's own replicas: smaller distances are not resolved"}
+             "reference_fractions": _fractions(reference, labels).tolist()}
     return make_dataset(data, coords, attrs)
 
 

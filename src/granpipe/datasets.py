@@ -321,6 +321,9 @@ for _name, _long in (("energy_error", "largest relative error of the mean E_t of
              "bootstrap over the replicas of the setting and of the reference")
     register(f"steady_{_name}_high", ("steady_setting",), "1", f"{_long}: upper end of the 95 % interval",
              "bootstrap over the replicas of the setting and of the reference")
+register("steady_fraction_distance_null", ("steady_setting",), "1",
+         "fraction distance that the setting's number of starts cannot resolve",
+         "95th percentile over resamples of the reference's own starts, as many as the setting ran")
 register("steady_fraction", ("steady_setting", "steady_outcome"), "1", "fraction of the starts ending in each state",
          "the unresolved share last")
 register("steady_wall_clock", ("steady_setting",), "s", "mean wall time of a run of the setting")

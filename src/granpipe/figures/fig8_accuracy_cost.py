@@ -7,8 +7,9 @@ statistics over replicas against a fine event reference run from the same
 starts: the relative error of a shared state's mean E_t, the error of its
 mean impact phase and the total-variation distance of the state fractions,
 with 95 % bootstrap intervals, versus the wall time per 1000 periods; the
-grey band is the fraction distance that two resamples of the reference
-itself reach, below which a difference in fractions is not resolved. Each
+dashed line is the fraction distance that as many resampled starts of the
+reference itself reach, below which a difference in fractions is not
+resolved. Each
 point is one step (Verlet, dt) or one resolution (event, steps per contact),
 labelled with it.
 """
@@ -84,8 +85,14 @@ def plot(ladder):
     ax_a.set_ylabel("largest relative error over the cases")
     ax_a.set_title("(a) single collisions vs closed form")
     steady_cost = ladder["steady_wall_clock"].values * 1000.0 / ladder["steady_periods"].values
-    ax_b.axhspan(1e-12, float(ladder.attrs["fraction_distance_null_95"]), color="0.9", lw=0,
-                 label="fractions: not resolved by the replicas")
+    for name, colour in COLOURS.items():
+        use = ladder["steady_integrator"].values == name
+        if use.any():
+            order = np.flatnonzero(use)[np.argsort(steady_cost[use])]
+            ax_b.plot(steady_cost[order], ladder["steady_fraction_distance_null"].values[order], ls="--",
+                      marker="_", ms=12, color=colour, lw=0.6, alpha=0.6)
+    ax_b.plot([], [], ls="--", marker="_", ms=12, color="0.3", lw=0.6,
+              label="fraction distance the starts cannot resolve")
     _panel(ax_b, ladder, "steady", steady_cost, STEADY_ERRORS)
     ax_b.set_xlabel("wall time per 1000 periods of one run (s)")
     ax_b.set_ylabel("error against the reference (95 % bootstrap intervals)")
