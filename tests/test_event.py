@@ -233,5 +233,6 @@ def test_accuracy_ladder_smoke():
     ds = accuracy_cost(**yaml.safe_load(smoke.read_text())["accuracy"])  # the CI smoke ladder
     event = ds.collision_integrator.values == "event"
     assert (ds.collision_overlap_error.values[event] < 1e-4).all()
-    assert np.isfinite(ds.steady_energy_error.values).all()
-    assert (ds.steady_wall_clock.values > 0).all()
+    distance = ds.steady_fraction_distance.values
+    assert ((distance >= 0) & (distance <= 1)).all()
+    assert (ds.steady_replicas.values >= 1).all() and (ds.steady_wall_clock.values > 0).all()
