@@ -15,16 +15,18 @@ scene:
     eta_sep: 0.9      # kinetic-energy restitution; velocity restitution sqrt(0.9)
   integration:
     # The event integrator flies grains exactly between contacts and resolves
-    # each contact with contact_steps steps of its closed-form duration. The
-    # paper asks for the accuracy of dt = 1e-8 s; on the Fig. 8 ladder (single
-    # collisions, worst of three cases) Verlet at 1e-8 s errs by 4.8e-6 on the
-    # duration, 2.4e-9 on the restitution and 2.0e-9 on the peak overlap;
-    # event errs by at most 5.9e-7 at 32 steps (the package default), 4.4e-8
-    # at 64 and 4.7e-9 at 128 (restitution 6.8e-10). Hence 128, the cheapest
-    # setting at least as accurate as dt = 1e-8 on every quantity; it costs
-    # about twice the default (benchmarks/bench_integrators.py).
+    # each contact with contact_steps steps of its closed-form duration. On
+    # single collisions (Fig. 8(a), worst of three cases) 32 steps err by at
+    # most 5.9e-7 and 128 by 4.7e-9, against 4.8e-6 for Verlet at the paper's
+    # dt = 1e-8 s. What the figures draw is coarser: per-state E_t, impact
+    # phases and state fractions over replicas. On those (Fig. 8(b), 16 starts
+    # at Gamma = 19) every setting from 16 to 128 steps agrees with a 256-step
+    # reference within the replicas' statistical resolution (state E_t within
+    # about 1e-2, fractions within the distance that 16 starts cannot resolve),
+    # so the pipeline takes 32, the package default: a margin over 16 at
+    # little cost, and 2-3 times cheaper than 128.
     integrator: event
-    contact_steps: 128
+    contact_steps: 32
     periods: 1000             # the paper: 500 to reach the steady state ...
     transient_periods: 500    # ... and 500 analysed (impacts recorded)
   observables:
