@@ -1,115 +1,334 @@
-"""Bad input gets a clear error (issue 6): one table of invalid inputs, each
-tried from the Python API (Scene.from_dict / from_yaml), the CLI
-(granpipe.cli.main, in process) and the Snakemake config (`snakemake -n` in a
-copy of the workflow); every error must name the parameter and its allowed
-range.
+"""Bad input gets a clear error (issues 6 and 14): one table of invalid inputs,
+each tried through every interface that can express it:
 
-Each row: the scene (sections of granpipe.scene) that is wrong, the CLI flags
-that say the same (None where no flag exists: the CLI then gets the scene as
-a --scene file only), where the value sits in a workflow config (None where
-the workflow has no such input), the parameter the error must name, and a
-fragment of the allowed range it must state.
+- the Python API (``Scene.from_dict``);
+- the CLI's flags (``granpipe.cli.main``, in process);
+- a scene file (``granpipe simulate --scene``);
+- the workflow config (``snakemake -n`` in a copy of the workflow: the config
+  reaches ``Scene.from_dict`` at parse time).
+
+Every error must name the parameter and its allowed range. A second table
+holds inputs that must be accepted, in their canonical form (an integral
+float is that integer, -0.0 is 0.0), through the same interfaces. Then
+CLI-only inputs (scene files that are not scenes, output paths that cannot
+be written, memory limits, the collision command), and fuzzing: random
+mappings into the API, random flag values and random YAML into the CLI,
+none of which may produce anything but a scene or a clear error.
+
+Each row of TABLE: the scene (sections of granpipe.scene) that is wrong
+(None where only the CLI can say it), the CLI flags that say the same (None
+where no flag exists: the CLI then gets the scene as a --scene file only),
+where the value sits in a workflow config (None where the workflow has no
+such input), the parameter the error must name and a fragment of the allowed
+range it must state; ``workflow_expect`` replaces the last two where the
+workflow's schema refuses the value before the scene sees it.
 """
 
 from __future__ import annotations
 
+import contextlib
 import copy
+import io
+import json
+import math
 import shutil
 import subprocess
 import sys
+import tempfile
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import pytest
+import xarray as xr
 import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from granpipe import cli
-from granpipe.scene import Scene, SceneError
+from granpipe.scene import SECTIONS, Scene, SceneError
 
 ROOT = Path(__file__).resolve().parents[1]
+GRID = ("studies", "fig5_energy", "grid")
+# A memory limit of one byte: a scene that passes validation is refused by the
+# memory check, before any simulation, so a validation gap costs no run.
+NO_RUN = ("--memory-limit-mb", "1e-6")
 
 
 @dataclass(frozen=True)
 class Bad:
-    scene: dict
+    scene: dict | None
     flags: tuple[str, ...] | None
     param: str
     allowed: str
-    workflow: tuple | None = None   # (path of keys in the config, value)
+    workflow: tuple | None = None          # (path of keys in the config, value)
+    workflow_expect: tuple[str, str] | None = None
 
 
 TABLE: dict[str, Bad] = {
-    "N=0": Bad({"grains": {"N": 0}}, ("--n", "0"), "grains.N", "integer >= 1",
-               (("studies", "fig5_energy", "grid", "N"), [0])),
-    "N<0": Bad({"grains": {"N": -3}}, ("--n", "-3"), "grains.N", "integer >= 1",
-               (("studies", "fig5_energy", "grid", "N"), [-3])),
-    "N not integer": Bad({"grains": {"N": 2.5}}, ("--n", "2.5"), "grains.N", "integer >= 1",
-                         (("studies", "fig5_energy", "grid", "N"), [2.5])),
-    "N wrong type": Bad({"grains": {"N": "five"}}, ("--n", "five"), "grains.N", "integer >= 1"),
-    "phi=0": Bad({"tube": {"phi": 0.0}}, ("--phi", "0"), "tube.phi", "(0, 1)",
-                 (("studies", "fig5_energy", "grid", "phi"), [0.0])),
-    "phi<0": Bad({"tube": {"phi": -0.2}}, ("--phi", "-0.2"), "tube.phi", "(0, 1)",
-                 (("studies", "fig5_energy", "grid", "phi"), [-0.2])),
-    "phi=1": Bad({"tube": {"phi": 1.0}}, ("--phi", "1"), "tube.phi", "(0, 1)",
-                 (("studies", "fig5_energy", "grid", "phi"), [1.0])),
-    "phi>1": Bad({"tube": {"phi": 1.5}}, ("--phi", "1.5"), "tube.phi", "(0, 1)",
-                 (("studies", "fig5_energy", "grid", "phi"), [1.5])),
-    "phi wrong type": Bad({"tube": {"phi": "half"}}, ("--phi", "half"), "tube.phi", "(0, 1)"),
-    "Gamma<0": Bad({"drive": {"Gamma": -1.0}}, ("--gamma", "-1"), "drive.Gamma", ">= 0",
-                   (("studies", "fig5_energy", "grid", "Gamma"), [-1.0])),
-    "Gamma nan": Bad({"drive": {"Gamma": float("nan")}}, ("--gamma", "nan"), "drive.Gamma", ">= 0"),
-    "f<0": Bad({"drive": {"frequency_Hz": -50.0}}, ("--f", "-50"), "drive.frequency_Hz", "> 0",
-               (("studies", "fig5_energy", "grid", "f"), [-50.0])),
-    "f=0": Bad({"drive": {"frequency_Hz": 0.0}}, ("--f", "0"), "drive.frequency_Hz", "> 0",
-               (("studies", "fig5_energy", "grid", "f"), [0.0])),
+    # --- out of range (issue 6) ---------------------------------------------------
+    "N=0": Bad({"grains": {"N": 0}}, ("--n", "0"), "grains.N", "integer in [1, 100000]",
+               (GRID + ("N",), [0])),
+    "N<0": Bad({"grains": {"N": -3}}, ("--n", "-3"), "grains.N", "integer in [1, 100000]",
+               (GRID + ("N",), [-3])),
+    "phi=0": Bad({"tube": {"phi": 0.0}}, ("--phi", "0"), "tube.phi", "[1e-06, 0.999]",
+                 (GRID + ("phi",), [0.0])),
+    "phi<0": Bad({"tube": {"phi": -0.2}}, ("--phi", "-0.2"), "tube.phi", "[1e-06, 0.999]",
+                 (GRID + ("phi",), [-0.2])),
+    "phi=1": Bad({"tube": {"phi": 1.0}}, ("--phi", "1"), "tube.phi", "[1e-06, 0.999]",
+                 (GRID + ("phi",), [1.0])),
+    "phi>1": Bad({"tube": {"phi": 1.5}}, ("--phi", "1.5"), "tube.phi", "[1e-06, 0.999]",
+                 (GRID + ("phi",), [1.5])),
+    "phi wrong type": Bad({"tube": {"phi": "half"}}, ("--phi", "half"), "tube.phi", "[1e-06, 0.999]",
+                          (GRID + ("phi",), ["half"]), ("phi", "is not valid under any")),
+    "Gamma<0": Bad({"drive": {"Gamma": -1.0}}, ("--gamma", "-1"), "drive.Gamma", "[0, 1e+06]",
+                   (GRID + ("Gamma",), [-1.0])),
+    "Gamma nan": Bad({"drive": {"Gamma": math.nan}}, ("--gamma", "nan"), "drive.Gamma", "[0, 1e+06]",
+                     (GRID + ("Gamma",), [math.nan])),
+    "f<0": Bad({"drive": {"frequency_Hz": -50.0}}, ("--f", "-50"), "drive.frequency_Hz", "[0.001, 1e+06]",
+               (GRID + ("f",), [-50.0])),
+    "f=0": Bad({"drive": {"frequency_Hz": 0.0}}, ("--f", "0"), "drive.frequency_Hz", "[0.001, 1e+06]",
+               (GRID + ("f",), [0.0])),
     # the step guard is the fixed-step reference's; the event integrator ignores dt_s
     "dt too large": Bad({"integration": {"integrator": "verlet", "dt_s": 1.0e-5}},
-                        ("--integrator", "verlet", "--dt", "1e-5"), "integration.dt_s", "must be <="),
+                        ("--integrator", "verlet", "--dt", "1e-5"), "integration.dt_s", "must be <=",
+                        (("scene", "integration"), {"integrator": "verlet", "dt_s": 1.0e-5})),
     "contact_steps too few": Bad({"integration": {"contact_steps": 4}}, ("--contact-steps", "4"),
-                                 "integration.contact_steps", "integer >= 8",
+                                 "integration.contact_steps", "integer in [8, 1000000]",
                                  (("scene", "integration", "contact_steps"), 4)),
-    "dt<0": Bad({"integration": {"dt_s": -1.0e-8}}, ("--dt=-1e-8",), "integration.dt_s", "> 0",
+    "dt<0": Bad({"integration": {"dt_s": -1.0e-8}}, ("--dt=-1e-8",), "integration.dt_s", "[1e-15, 1]",
                 (("scene", "integration", "dt_s"), -1.0e-8)),
     "unknown integrator": Bad({"integration": {"integrator": "rk4"}}, ("--integrator", "rk4"),
                               "integration.integrator", "verlet, event",
                               (("scene", "integration", "integrator"), "rk4")),
-    "eta_sep=0": Bad({"contact": {"eta_sep": 0.0}}, ("--eta-sep", "0"), "contact.eta_sep", "(0, 1]",
+    "eta_sep=0": Bad({"contact": {"eta_sep": 0.0}}, ("--eta-sep", "0"), "contact.eta_sep", "[0.001, 1]",
                      (("scene", "contact", "eta_sep"), 0.0)),
-    "eta_sep>1": Bad({"contact": {"eta_sep": 1.2}}, ("--eta-sep", "1.2"), "contact.eta_sep", "(0, 1]",
+    "eta_sep>1": Bad({"contact": {"eta_sep": 1.2}}, ("--eta-sep", "1.2"), "contact.eta_sep", "[0.001, 1]",
                      (("scene", "contact", "eta_sep"), 1.2)),
     "periods=0": Bad({"integration": {"periods": 0}}, ("--periods", "0"), "integration.periods",
-                     "integer >= 1", (("scene", "integration", "periods"), 0)),
+                     "integer in [1, 10000000]", (("scene", "integration", "periods"), 0)),
     "transient>=periods": Bad({"integration": {"periods": 3, "transient_periods": 3}},
                               ("--periods", "3", "--transient", "3"), "integration.transient_periods",
                               "< integration.periods", (("scene", "integration", "transient_periods"), 100_000)),
     "unknown key": Bad({"grains": {"colour": "red"}}, None, "grains.colour", "allowed:",
                        (("scene", "grains", "colour"), "red")),
-    "unknown section": Bad({"gravity": {"on": True}}, None, "scene", "allowed:"),
+    "unknown section": Bad({"gravity": {"on": True}}, None, "scene", "allowed:",
+                           (("scene", "gravity"), {"on": True}), ("gravity", "Additional properties")),
     "wrong type (flag)": Bad({"effects": {"dissipation": "yes"}}, None, "effects.dissipation", "true or false",
                              (("scene", "effects", "dissipation"), "yes")),
     "window beyond run": Bad({"integration": {"periods": 10}, "observables": {"trajectory_windows": [[995, 1000]]}},
                              ("--periods", "10", "--trajectory", "995:1000"), "observables.trajectory_windows[0]",
                              "within the run", (("studies", "fig2_positions", "observables", "trajectory_windows"),
                                                 [[995, 1000]])),
-    "analysis window beyond run": Bad({}, None, "analysis.window", "integration.periods",
+    "analysis window beyond run": Bad(None, None, "analysis.window", "integration.periods",
                                       (("analysis", "window"), [6, 50])),
+    # --- integral parameters (issue 14): an integral float is accepted, see GOOD ----
+    "N=2.5": Bad({"grains": {"N": 2.5}}, ("--n", "2.5"), "grains.N", "integer in [1, 100000]",
+                 (GRID + ("N",), [2.5])),
+    "N text": Bad({"grains": {"N": "5"}}, ("--n", "five"), "grains.N", "integer in [1, 100000]",
+                  (GRID + ("N",), ["5"]), ("N", "is not valid under any")),
+    "N true": Bad({"grains": {"N": True}}, ("--n", "true"), "grains.N", "integer in [1, 100000]",
+                  (GRID + ("N",), [True]), ("N", "is not valid under any")),
+    "periods=2.5": Bad({"integration": {"periods": 2.5}}, ("--periods", "2.5"), "integration.periods",
+                       "integer in [1, 10000000]", (("scene", "integration", "periods"), 2.5)),
+    "periods text": Bad({"integration": {"periods": "40"}}, ("--periods", "4O"), "integration.periods",
+                        "integer in [1, 10000000]", (("scene", "integration", "periods"), "40")),
+    "contact_steps=32.5": Bad({"integration": {"contact_steps": 32.5}}, ("--contact-steps", "32.5"),
+                              "integration.contact_steps", "integer in [8, 1000000]",
+                              (("scene", "integration", "contact_steps"), 32.5)),
+    "episodes_per_period true": Bad({"observables": {"episodes_per_period": True}}, None,
+                                    "observables.episodes_per_period", "integer in [1, 1000000]",
+                                    (("scene", "observables", "episodes_per_period"), True)),
+    # --- magnitudes that overflow or make a derived quantity absurd ------------------
+    "N=1e8": Bad({"grains": {"N": 100_000_000}}, ("--n", "100000000"), "grains.N", "integer in [1, 100000]",
+                 (GRID + ("N",), [100_000_000])),
+    "periods=1e12": Bad({"integration": {"periods": 1.0e12}}, ("--periods", "1e12"), "integration.periods",
+                        "integer in [1, 10000000]", (("scene", "integration", "periods"), 1.0e12)),
+    "Gamma=1e300": Bad({"drive": {"Gamma": 1.0e300}}, ("--gamma", "1e300"), "drive.Gamma", "[0, 1e+06]",
+                       (GRID + ("Gamma",), [1.0e300])),
+    "Gamma=10^400": Bad({"drive": {"Gamma": 10**400}}, ("--gamma", "1" + "0" * 400), "drive.Gamma",
+                        "[0, 1e+06]", (GRID + ("Gamma",), [10**400])),
+    "Gamma=inf": Bad({"drive": {"Gamma": math.inf}}, ("--gamma", "inf"), "drive.Gamma", "[0, 1e+06]",
+                     (GRID + ("Gamma",), [math.inf])),
+    "Gamma=1e400 (text inf)": Bad(None, ("--gamma", "1e400"), "drive.Gamma", "[0, 1e+06]"),
+    "amplitude from Gamma too large": Bad({"drive": {"Gamma": 1.0e6, "frequency_Hz": 1.0e-3}},
+                                          ("--gamma", "1e6", "--f", "1e-3"), "drive.Gamma",
+                                          "gives amplitude_m", (GRID, {"Gamma": [1.0e6], "phi": [0.5],
+                                                                       "N": [5], "f": [1.0e-3]})),
+    "Gamma from amplitude too large": Bad({"drive": {"amplitude_m": 10.0, "frequency_Hz": 1.0e6}}, None,
+                                          "drive.amplitude_m", "gives Gamma"),
+    "amplitude=1e300": Bad({"drive": {"amplitude_m": 1.0e300}}, None, "drive.amplitude_m", "[0, 100]"),
+    "f=1e-300": Bad({"drive": {"frequency_Hz": 1.0e-300}}, ("--f", "1e-300"), "drive.frequency_Hz",
+                    "[0.001, 1e+06]", (GRID + ("f",), [1.0e-300])),
+    "f=1e300": Bad({"drive": {"frequency_Hz": 1.0e300}}, ("--f", "1e300"), "drive.frequency_Hz",
+                   "[0.001, 1e+06]", (GRID + ("f",), [1.0e300])),
+    "phi=1e-300": Bad({"tube": {"phi": 1.0e-300}}, ("--phi", "1e-300"), "tube.phi", "[1e-06, 0.999]",
+                      (GRID + ("phi",), [1.0e-300])),
+    "phi 1 - 1e-16": Bad({"tube": {"phi": 0.9999999999999999}}, ("--phi", "0.9999999999999999"), "tube.phi",
+                         "[1e-06, 0.999]", (GRID + ("phi",), [0.9999999999999999])),
+    "tube longer than allowed": Bad({"grains": {"N": 100_000}, "tube": {"phi": 1.0e-3}},
+                                    ("--n", "100000", "--phi", "1e-3"), "tube.phi", "gives length_m",
+                                    (GRID, {"Gamma": [20], "phi": [1.0e-3], "N": [100_000], "f": [50]})),
+    "tube shorter than N d": Bad({"tube": {"length_m": 0.02}}, None, "tube.length_m", "gives phi"),
+    "d=1e300": Bad({"grains": {"diameter_m": 1.0e300}}, None, "grains.diameter_m", "[1e-09, 10]",
+                   (("scene", "grains", "diameter_m"), 1.0e300)),
+    "d=1e-300": Bad({"grains": {"diameter_m": 1.0e-300}}, None, "grains.diameter_m", "[1e-09, 10]",
+                    (("scene", "grains", "diameter_m"), 1.0e-300)),
+    "density=1e300": Bad({"grains": {"density_kg_m3": 1.0e300}}, None, "grains.density_kg_m3", "[1, 100000]",
+                         (("scene", "grains", "density_kg_m3"), 1.0e300)),
+    "E=1e300": Bad({"grains": {"youngs_modulus_Pa": 1.0e300}}, None, "grains.youngs_modulus_Pa",
+                   "[1000, 1e+13]", (("scene", "grains", "youngs_modulus_Pa"), 1.0e300)),
+    "E=0": Bad({"grains": {"youngs_modulus_Pa": 0}}, None, "grains.youngs_modulus_Pa", "[1000, 1e+13]",
+               (("scene", "grains", "youngs_modulus_Pa"), 0)),
+    "nu=-1": Bad({"grains": {"poisson_ratio": -1.0}}, None, "grains.poisson_ratio", "(-1, 0.5)",
+                 (("scene", "grains", "poisson_ratio"), -1.0)),
+    "eta_sep=1e-300": Bad({"contact": {"eta_sep": 1.0e-300}}, ("--eta-sep", "1e-300"), "contact.eta_sep",
+                          "[0.001, 1]", (("scene", "contact", "eta_sep"), 1.0e-300)),
+    "dt=1e-300": Bad({"integration": {"dt_s": 1.0e-300}}, ("--dt", "1e-300"), "integration.dt_s", "[1e-15, 1]",
+                     (("scene", "integration", "dt_s"), 1.0e-300)),
+    "gravity=1e300": Bad({"effects": {"gravity_m_s2": 1.0e300}}, None, "effects.gravity_m_s2",
+                         "[-10000, 10000]", (("scene", "effects", "gravity_m_s2"), 1.0e300)),
+    "initial speed 1e300": Bad({"grains": {"N": 1}, "initial": {"velocities_m_s": [1.0e300]}}, None,
+                               "initial.velocities_m_s[0]", "[-1000, 1000]"),
+    "interval=1e-300": Bad({"observables": {"trajectory_interval_s": 1.0e-300}}, None,
+                           "observables.trajectory_interval_s", "[1e-12, 1e+06]",
+                           (("studies", "fig2_positions", "observables", "trajectory_interval_s"), 1.0e-300)),
+    "window end 1e300": Bad({"observables": {"trajectory_windows": [[0, 1.0e300]]}},
+                            ("--trajectory", "0:1e300"), "observables.trajectory_windows[0]", "[0, 1e+07]",
+                            (("studies", "fig2_positions", "observables", "trajectory_windows"), [[0, 1.0e300]])),
+    "episodes_per_period=1e12": Bad({"observables": {"episodes_per_period": 10**12}}, None,
+                                    "observables.episodes_per_period", "integer in [1, 1000000]",
+                                    (("scene", "observables", "episodes_per_period"), 10**12)),
+    "duration inf": Bad({"integration": {"duration_s": math.inf}}, None, "integration.duration_s",
+                        "(0, 1e+10]", (("scene", "integration", "duration_s"), math.inf)),
+    # --- empty strings, lists where scalars belong, unicode, sections that are not mappings
+    "N empty": Bad({"grains": {"N": ""}}, ("--n", ""), "grains.N", "integer in [1, 100000]"),
+    "integrator empty": Bad({"integration": {"integrator": ""}}, ("--integrator", ""), "integration.integrator",
+                            "verlet, event", (("scene", "integration", "integrator"), "")),
+    "eta_sep a list": Bad({"contact": {"eta_sep": [0.9]}}, None, "contact.eta_sep", "[0.001, 1]",
+                          (("scene", "contact", "eta_sep"), [0.9])),
+    "periods a mapping": Bad({"integration": {"periods": {"n": 5}}}, None, "integration.periods",
+                             "integer in [1, 10000000]", (("scene", "integration", "periods"), {"n": 5})),
+    "windows a scalar": Bad({"observables": {"trajectory_windows": 5}}, None, "observables.trajectory_windows",
+                            "list of [first, last)",
+                            (("studies", "fig2_positions", "observables", "trajectory_windows"), 5),
+                            ("trajectory_windows", "is not of type 'array'")),
+    "positions a string": Bad({"initial": {"positions_m": "left"}}, None, "initial.positions_m",
+                              "list of numbers", (("scene", "initial", "positions_m"), "left")),
+    "N unicode digit": Bad({"grains": {"N": "５"}}, ("--n", "５"), "grains.N", "integer in [1, 100000]"),
+    "N unicode digits": Bad(None, ("--n", "١٢"), "grains.N", "integer in [1, 100000]"),
+    "N with underscore": Bad(None, ("--n", "1_000"), "grains.N", "integer in [1, 100000]"),
+    "unicode key": Bad({"grains": {"Ñ": 5}}, None, "grains.Ñ", "allowed:", (("scene", "grains", "Ñ"), 5)),
+    "unicode integrator": Bad({"integration": {"integrator": "événement"}}, ("--integrator", "événement"),
+                              "integration.integrator", "verlet, event",
+                              (("scene", "integration", "integrator"), "événement")),
+    "section a number": Bad({"grains": 5}, None, "grains", "must be a mapping",
+                            (("scene", "contact"), 5), ("contact", "is not of type 'object'")),
+    "section zero": Bad({"grains": 0}, None, "grains", "must be a mapping"),
+    "section empty string": Bad({"contact": ""}, None, "contact", "must be a mapping"),
+    "section a list": Bad({"effects": [True]}, None, "effects", "must be a mapping"),
+    "section false": Bad({"integration": False}, None, "integration", "must be a mapping"),
+    "non-string key": Bad({"grains": {1: 2, "N": 3}}, None, "grains.1", "allowed:"),
+    "either-or both null": Bad({"tube": {"phi": None}}, None, "tube", "exactly one of phi and length_m"),
 }
 TABLE_IDS = list(TABLE)
 
 
-def _expect(message: str, bad: Bad) -> None:
-    assert f"{bad.param} = " in message, f"error does not name {bad.param}: {message}"
-    assert bad.allowed in message, f"error does not state the range {bad.allowed!r}: {message}"
+def _expect(message: str, bad: Bad, workflow: bool = False) -> None:
+    param, allowed = (bad.workflow_expect if workflow and bad.workflow_expect else (bad.param, bad.allowed))
+    name = param if workflow and bad.workflow_expect else f"{param} = "
+    assert name in message, f"error does not name {param}: {message[-2000:]}"
+    assert allowed in message, f"error does not state the range {allowed!r}: {message[-2000:]}"
+
+
+# --- inputs that must be accepted, in canonical form ------------------------------
+
+@dataclass(frozen=True)
+class Good:
+    scene: dict
+    flags: tuple[str, ...] | None
+    path: str                          # section.key
+    value: object                      # its canonical value (type included)
+    workflow: tuple | None = None
+
+
+GOOD: dict[str, Good] = {
+    "N=5.0": Good({"grains": {"N": 5.0}}, ("--n", "5.0"), "grains.N", 5, (GRID + ("N",), [5.0])),
+    "N=2e0": Good({"grains": {"N": 2e0}}, ("--n", "2e0"), "grains.N", 2),
+    "N numpy": Good({"grains": {"N": np.int64(3)}}, None, "grains.N", 3),
+    "periods=3.0": Good({"integration": {"periods": 3.0}}, ("--periods", "3.0"), "integration.periods", 3,
+                        (("scene", "integration", "periods"), 40.0)),
+    "contact_steps=64.0": Good({"integration": {"contact_steps": 64.0}}, ("--contact-steps", "64.0"),
+                               "integration.contact_steps", 64, (("scene", "integration", "contact_steps"), 64.0)),
+    "Gamma=-0.0": Good({"drive": {"Gamma": -0.0}}, ("--gamma=-0.0",), "drive.Gamma", 0.0,
+                       (GRID + ("Gamma",), [-0.0, 24])),
+    "Gamma numpy float32": Good({"drive": {"Gamma": np.float32(20.5)}}, None, "drive.Gamma", 20.5),
+    "Gamma integer": Good({"drive": {"Gamma": 20}}, ("--gamma", "20"), "drive.Gamma", 20.0),
+}
+GOOD_IDS = list(GOOD)
+
+
+def _value(scene: Scene, path: str):
+    section, key = path.split(".")
+    return getattr(getattr(scene, section), key)
+
+
+def _assert_canonical(value, good: Good) -> None:
+    assert value == good.value and type(value) is type(good.value), (value, good.value)
+    if isinstance(value, float):
+        assert math.copysign(1.0, value) == 1.0 or good.value < 0
 
 
 # --- Python API -----------------------------------------------------------------
 
-@pytest.mark.parametrize("case", [c for c in TABLE_IDS if TABLE[c].scene])
+@pytest.mark.parametrize("case", [c for c in TABLE_IDS if TABLE[c].scene is not None])
 def test_api_rejects(case):
     bad = TABLE[case]
     with pytest.raises(SceneError) as err:
         Scene.from_dict(bad.scene)
     _expect(str(err.value), bad)
+
+
+@pytest.mark.parametrize("case", [c for c in TABLE_IDS if TABLE[c].scene is not None])
+def test_replace_rejects(case):
+    """Scene.replace takes the same mappings and refuses them the same way."""
+    bad = TABLE[case]
+    if set(bad.scene) - set(SECTIONS):
+        pytest.skip("an unknown section is refused by name before any key (test_replace_refuses_non_mappings)")
+    with pytest.raises(SceneError) as err:
+        Scene().replace(**bad.scene)
+    _expect(str(err.value), bad)
+
+
+@pytest.mark.parametrize("case", GOOD_IDS)
+def test_api_accepts_canonical(case):
+    good = GOOD[case]
+    scene = Scene.from_dict(good.scene)
+    _assert_canonical(_value(scene, good.path), good)
+    assert Scene.from_dict(scene.to_dict()) == scene
+    assert Scene().replace(**good.scene) == scene
+    scene.to_json()   # numpy scalars became Python numbers
+
+
+def test_constructor_refuses_mappings_for_sections():
+    with pytest.raises(SceneError, match=r"grains = \{'N': 3\}: must be a granpipe.scene.Grains"):
+        Scene(grains={"N": 3})
+
+
+def test_section_constructors_validate_and_canonicalise():
+    from granpipe.scene import Grains, Integration
+
+    assert Grains(N=5.0).N == 5 and type(Grains(N=5.0).N) is int
+    with pytest.raises(SceneError, match=r"integration.periods = 1000000000000.0: must be an integer"):
+        Integration(periods=1e12)
+
+
+def test_replace_refuses_non_mappings():
+    with pytest.raises(SceneError, match="tube = 5: must be a mapping"):
+        Scene().replace(tube=5)
+    with pytest.raises(SceneError, match="scene = 'gravity': unknown section"):
+        Scene().replace(gravity={"on": True})
 
 
 def test_api_rejects_non_yaml_and_non_mapping(tmp_path):
@@ -120,6 +339,38 @@ def test_api_rejects_non_yaml_and_non_mapping(tmp_path):
     path.write_text("- 1\n- 2\n")
     with pytest.raises(SceneError, match=r"scene = \[1, 2\]: must be a mapping"):
         Scene.from_yaml(path)
+
+
+def test_text_that_yaml_reads_as_text_gets_a_hint():
+    """PyYAML (YAML 1.1) reads 1e-8 as the text '1e-8': the error says how to write it."""
+    scene = yaml.safe_load("integration: {dt_s: 1e-8}")
+    with pytest.raises(SceneError, match=r"dt_s = '1e-8'.*write 1.0e-8"):
+        Scene.from_dict(scene)
+
+
+def test_derived_quantities_checked_in_one_place(monkeypatch):
+    """The last line of defence: a derived quantity that is not finite is
+    refused, whatever the ranges let through (none of the table's rows reaches it)."""
+    from granpipe import physics
+
+    real = physics.derive
+    monkeypatch.setattr(physics, "derive",
+                        lambda scene: dataclass_replace(real(scene), shortest_contact_s=math.inf))
+    with pytest.raises(SceneError, match="derived quantities not finite.*shortest_contact_s"):
+        Scene()
+
+    def overflow(scene):
+        raise OverflowError("(34, 'Numerical result out of range')")
+
+    monkeypatch.setattr(physics, "derive", overflow)
+    with pytest.raises(SceneError, match="derived quantities not finite"):
+        Scene()
+
+
+def dataclass_replace(obj, **changes):
+    import dataclasses
+
+    return dataclasses.replace(obj, **changes)
 
 
 # --- CLI ------------------------------------------------------------------------
@@ -133,26 +384,54 @@ def _run_cli(argv, capsys) -> tuple[int, str]:
 
 
 @pytest.mark.parametrize("how", ["flags", "scene file"])
-@pytest.mark.parametrize("case", [c for c in TABLE_IDS if TABLE[c].scene])
+@pytest.mark.parametrize("case", TABLE_IDS)
 def test_cli_rejects(case, how, tmp_path, capsys):
     bad = TABLE[case]
     out = tmp_path / "run.nc"
-    # two periods unless the case is about periods: a validation gap then costs
-    # a fraction of a second instead of a 1000-period run
-    short = [] if "periods" in bad.scene.get("integration", {}) else ["--periods", "2"]
     if how == "flags":
         if bad.flags is None:
             pytest.skip("no command-line flag for this parameter; covered by the scene file")
-        argv = ["simulate", *bad.flags, *short, "-o", str(out)]
+        argv = ["simulate", *bad.flags, *NO_RUN, "-o", str(out)]
     else:
+        if bad.scene is None:
+            pytest.skip("only the command line can say this")
         scene = tmp_path / "scene.yaml"
-        scene.write_text(yaml.safe_dump(bad.scene))
-        argv = ["simulate", "--scene", str(scene), *short, "-o", str(out)]
+        scene.write_text(yaml.safe_dump(bad.scene, allow_unicode=True))
+        argv = ["simulate", "--scene", str(scene), *NO_RUN, "-o", str(out)]
     code, err = _run_cli(argv, capsys)
     assert code == 2
     assert err.startswith("granpipe: error: "), err
     _expect(err, bad)
     assert not out.exists()
+
+
+@pytest.mark.parametrize("how", ["flags", "scene file"])
+@pytest.mark.parametrize("case", GOOD_IDS)
+def test_cli_accepts_canonical(case, how, tmp_path, capsys):
+    """A one-period run; the output's scene holds the canonical value."""
+    good = GOOD[case]
+    out = tmp_path / "run.nc"
+    if how == "flags":
+        if good.flags is None:
+            pytest.skip("no command-line flag says this")
+        argv = ["simulate", *good.flags]
+    else:
+        if any(isinstance(v, np.generic) for s in good.scene.values() for v in s.values()):
+            pytest.skip("a numpy scalar exists in the API only")
+        scene = tmp_path / "scene.yaml"
+        scene.write_text(yaml.safe_dump(good.scene))
+        argv = ["simulate", "--scene", str(scene)]
+    if good.path != "integration.periods":
+        argv += ["--periods", "1"]
+    code, err = _run_cli(argv + ["--integrator", "verlet", "--dt", "1e-7", "-o", str(out)], capsys)
+    assert code == 0, err
+    with xr.open_dataset(out) as ds:
+        raw_scene = json.loads(ds.attrs["scene"])
+    section, key = good.path.split(".")
+    raw = raw_scene[section][key]
+    scene = Scene.from_dict(raw_scene)
+    _assert_canonical(raw, good)   # as written to the file, not just after re-validation
+    _assert_canonical(_value(scene, good.path), good)
 
 
 def test_cli_rejects_non_yaml_scene(tmp_path, capsys):
@@ -162,17 +441,222 @@ def test_cli_rejects_non_yaml_scene(tmp_path, capsys):
     assert code == 2 and err.startswith("granpipe: error: scene file") and "not valid YAML" in err
 
 
+def _deep(n: int) -> str:
+    return "[" * n + "]" * n
+
+
+SCENE_FILES = {
+    "a list": ("- 1\n- 2\n", "scene = [1, 2]: must be a mapping"),
+    "a scalar": ("5\n", "scene = 5: must be a mapping"),
+    "a word": ("hello\n", "scene = 'hello': must be a mapping"),
+    "tabs": ("grains:\n\tN: 5\n", "not valid YAML"),
+    "binary": (b"\xff\xfe\x00\x81garbage", "not UTF-8 text"),
+    "python tag": ("!!python/object/apply:os.system [echo hi]\n", "not valid YAML"),
+    "deep nesting": (_deep(5000), "not valid YAML"),
+    "recursive alias": ("grains: &a [*a]\n", "]]: must be a mapping"),
+    "a date": ("grains: {N: 2024-01-01}\n", "grains.N = datetime.date(2024, 1, 1)"),
+    "duplicate section as list": ("grains: {N: 5}\ngrains: [5]\n", "grains = [5]: must be a mapping"),
+}
+
+
+@pytest.mark.parametrize("case", list(SCENE_FILES))
+def test_cli_rejects_scene_files_that_are_not_scenes(case, tmp_path, capsys):
+    text, expected = SCENE_FILES[case]
+    scene = tmp_path / "scene.yaml"
+    (scene.write_bytes if isinstance(text, bytes) else scene.write_text)(text)
+    code, err = _run_cli(["simulate", "--scene", str(scene), *NO_RUN, "-o", str(tmp_path / "x.nc")], capsys)
+    assert code == 2, err
+    assert err.startswith("granpipe: error: ") and expected in err, err
+
+
+def test_empty_scene_file_is_the_default_scene(tmp_path, capsys):
+    scene = tmp_path / "scene.yaml"
+    scene.write_text("")
+    code, err = _run_cli(["simulate", "--scene", str(scene), *NO_RUN, "-o", str(tmp_path / "x.nc")], capsys)
+    assert code == 2 and "scene needs about" in err, err   # it got as far as the memory check
+
+
+@pytest.mark.parametrize("scene_arg, expected", [
+    ("{folder}", "cannot read it (Is a directory)"),
+    ("{folder}/missing.yaml", "cannot read it (No such file or directory)"),
+    ("", "cannot read it"),
+])
+def test_cli_rejects_unreadable_scene_paths(scene_arg, expected, tmp_path, capsys):
+    argv = ["simulate", "--scene", scene_arg.format(folder=tmp_path), "-o", str(tmp_path / "x.nc")]
+    if scene_arg == "":
+        argv = ["simulate", "--scene=", *NO_RUN, "-o", str(tmp_path / "x.nc")]
+    code, err = _run_cli(argv, capsys)
+    if scene_arg == "":   # an empty --scene means no scene file: the defaults
+        assert code == 2 and "scene needs about" in err, err
+        return
+    assert code == 2 and err.startswith("granpipe: error: --scene") and expected in err, err
+
+
+@pytest.mark.parametrize("output, expected", [
+    ("{tmp}", "is a folder"),
+    ("", "is a folder"),
+    ("{tmp}/sub/", "is a folder"),
+    ("{tmp}/file.txt/run.nc", "is a file"),
+    ("/proc/granpipe-test/run.nc", "cannot be written"),
+])
+def test_cli_rejects_unwritable_output_before_running(output, expected, tmp_path, capsys):
+    (tmp_path / "file.txt").write_text("x")
+    argv = ["simulate", "--periods", "1", "-o", output.format(tmp=tmp_path)]
+    code, err = _run_cli(argv, capsys)
+    assert code == 2 and err.startswith("granpipe: error: -o") and expected in err, err
+    assert "wrote" not in capsys.readouterr().out
+
+
+def test_cli_output_folder_is_made_and_probed(tmp_path, capsys):
+    out = tmp_path / "a" / "b" / "run.nc"
+    code, err = _run_cli(["simulate", "--periods", "1", *NO_RUN, "-o", str(out)], capsys)
+    assert code == 2 and "scene needs about" in err
+    assert list(out.parent.iterdir()) == []   # the probe is gone
+
+
 def test_cli_rejects_bad_trajectory_text(tmp_path, capsys):
     code, err = _run_cli(["simulate", "--trajectory", "a-b", "-o", str(tmp_path / "x.nc")], capsys)
     assert code == 2 and err.startswith("granpipe: error: --trajectory = 'a-b': must be FIRST:LAST"), err
+    code, err = _run_cli(["simulate", "--trajectory", "1:2:3", "-o", str(tmp_path / "x.nc")], capsys)
+    assert code == 2 and "must be FIRST:LAST" in err, err
+
+
+@pytest.mark.parametrize("limit", ["abc", "0", "-1", "nan", "inf", ""])
+def test_cli_rejects_bad_memory_limit(limit, tmp_path, capsys):
+    code, err = _run_cli(["simulate", f"--memory-limit-mb={limit}", "-o", str(tmp_path / "x.nc")], capsys)
+    assert code == 2 and "--memory-limit-mb = " in err and "> 0 [MB]" in err, err
+
+
+def test_cli_rejects_bad_memory_limit_variable(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("GRANPIPE_MEMORY_LIMIT_MB", "lots")
+    code, err = _run_cli(["simulate", "--periods", "1", "-o", str(tmp_path / "x.nc")], capsys)
+    assert code == 2 and "GRANPIPE_MEMORY_LIMIT_MB = 'lots': must be a number > 0 [MB]" in err, err
+
+
+def test_cli_refuses_a_scene_beyond_the_memory_limit(tmp_path, capsys):
+    """100000 periods of the default recordings: 2.6 GB of episode buffer."""
+    code, err = _run_cli(["simulate", "--periods", "100000", "--memory-limit-mb", "1000",
+                          "-o", str(tmp_path / "x.nc")], capsys)
+    assert code == 2, err
+    assert "more than the limit of 1000 MB" in err and "observables.episodes_per_period = 400" in err, err
+    assert not (tmp_path / "x.nc").exists()
+
+
+COLLIDE = {
+    "speed nan": (("--speed", "nan"), "--speed = nan", "[1e-06, 1000]"),
+    "speed inf": (("--speed", "inf"), "--speed = inf", "[1e-06, 1000]"),
+    "speed huge": (("--speed", "1e300"), "--speed = 1e+300", "[1e-06, 1000]"),
+    "speed negative": (("--speed=-1",), "--speed = -1", "[1e-06, 1000]"),
+    "speed text": (("--speed", "fast"), "--speed = 'fast'", "[1e-06, 1000]"),
+    "speed unicode": (("--speed", "１"), "--speed = '１'", "[1e-06, 1000]"),
+    "wall speed negative": (("--wall-speed=-0.5",), "--wall-speed = -0.5", "[0, 62.8319]"),
+    "wall speed huge": (("--wall-speed", "1e300"), "--wall-speed = 1e+300", "[0, 62.8319]"),
+    "wall speed for a grain": (("--partner", "grain", "--wall-speed", "0.5"), "wall_speed = 0.5",
+                               "only a wall collision"),
+    "eta_sep out of range": (("--eta-sep", "2"), "contact.eta_sep = 2", "[0.001, 1]"),
+    "contact steps 8.5": (("--contact-steps", "8.5"), "integration.contact_steps = 8.5", "[8, 1000000]"),
+}
+
+
+@pytest.mark.parametrize("case", list(COLLIDE))
+def test_cli_collide_rejects(case, capsys):
+    flags, name, allowed = COLLIDE[case]
+    code, err = _run_cli(["collide", *flags], capsys)
+    assert code == 2 and err.startswith("granpipe: error: ") and name in err and allowed in err, err
+
+
+def test_cli_collide_default_eta_sep_is_the_scenes(capsys):
+    from granpipe.scene import Contact
+
+    assert cli.main(["collide", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["kinetic_energy_ratio"]["closed_form"] == Contact.eta_sep
 
 
 def test_cli_entry_point_exit_status(tmp_path):
-    """The installed command, not just main(): status 2 and the message on stderr."""
-    proc = subprocess.run([sys.executable, "-m", "granpipe.cli", "simulate", "--phi", "1.5",
-                           "-o", str(tmp_path / "x.nc")], capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 2
-    _expect(proc.stderr, TABLE["phi>1"])
+    """The installed command, not just main(): status 2, the message, no traceback."""
+    for argv, case in ((["--phi", "1.5"], "phi>1"), (["--n", "5.0", "--gamma", "1e300"], "Gamma=1e300"),
+                       (["--periods", "1e12"], "periods=1e12"), (["--n", "100000000"], "N=1e8")):
+        proc = subprocess.run([sys.executable, "-m", "granpipe.cli", "simulate", *argv,
+                               "-o", str(tmp_path / "x.nc")], capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 2, proc.stderr
+        assert "Traceback" not in proc.stderr
+        _expect(proc.stderr, TABLE[case])
+
+
+# --- fuzzing: nothing but a scene or a clear error --------------------------------
+
+NASTY_TEXT = ["", " ", "nan", "-nan", "inf", "-inf", "1e400", "-1e400", "-0", "-0.0", "0x10", "1_000",
+              "５", "٣", "1e-400", "true", "null", "[5]", "{}", "5,0", "1e", "é", "\x00", "9" * 400,
+              "0.9999999999999999", "1e308", "-1e308", "5.0", "3", "0:1", "1e12"]
+VALUE_TEXT = st.one_of(st.sampled_from(NASTY_TEXT), st.text(max_size=8),
+                       st.integers(-10**30, 10**30).map(str),
+                       st.floats(allow_nan=True, allow_infinity=True).map(repr))
+FLAGS = ["--n", "--phi", "--f", "--gamma", "--periods", "--transient", "--trajectory", "--integrator",
+         "--dt", "--contact-steps", "--eta-sep"]
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(st.sampled_from(FLAGS), VALUE_TEXT), min_size=1, max_size=4))
+def test_fuzz_cli_flags(flag_values):
+    """Random values for random flags: exit 2 with a one-line message (argparse's
+    usage error or granpipe's), never an exception; the memory limit of one
+    byte stops every valid scene before it runs."""
+    argv = ["simulate", *(f"{flag}={value}" for flag, value in flag_values), *NO_RUN]
+    with tempfile.TemporaryDirectory() as folder:
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+            try:
+                code = cli.main(argv + ["-o", str(Path(folder) / "x.nc")])
+            except SystemExit as exc:
+                code = exc.code
+        assert code == 2, err.getvalue()
+        text = err.getvalue()
+        assert text.startswith("granpipe: error: ") or "usage:" in text, text
+        assert not (Path(folder) / "x.nc").exists()
+
+
+SCALARS = st.one_of(st.none(), st.booleans(), st.integers(-10**30, 10**30), st.integers(0, 10) | st.just(10**400),
+                    st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=6),
+                    st.sampled_from([-0.0, 5.0, 0.5, 1e-9, 1e300, "5", "1e-8", "５"]))
+VALUES = st.recursive(SCALARS, lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=3), inner,
+                                                                                      max_size=2), max_leaves=6)
+
+
+def _section_strategy(name: str):
+    keys = [f.name for f in SECTIONS[name].__dataclass_fields__.values()] + ["bogus"]
+    return st.dictionaries(st.sampled_from(keys), VALUES, max_size=3)
+
+
+SCENE_DICTS = st.fixed_dictionaries({}, optional={name: st.one_of(_section_strategy(name), VALUES)
+                                                  for name in SECTIONS})
+
+
+@settings(max_examples=400, deadline=None)
+@given(SCENE_DICTS)
+def test_fuzz_api(data):
+    """Scene.from_dict returns a scene or raises SceneError; an accepted scene
+    is canonical: it survives to_dict / from_dict unchanged and serialises."""
+    try:
+        scene = Scene.from_dict(data)
+    except SceneError as err:
+        assert " = " in str(err) or str(err).startswith("scene")
+        return
+    assert Scene.from_dict(scene.to_dict()) == scene
+    assert Scene.from_dict(json.loads(scene.to_json())) == scene
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.one_of(st.text(max_size=60), VALUES.map(lambda v: yaml.safe_dump(v, allow_unicode=True)),
+                 SCENE_DICTS.map(lambda v: yaml.safe_dump(v, allow_unicode=True))))
+def test_fuzz_scene_file(text):
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "scene.yaml"
+        path.write_text(text, encoding="utf-8", errors="surrogatepass")
+        try:
+            Scene.from_yaml(path)
+        except SceneError:
+            pass
 
 
 # --- Snakemake config -------------------------------------------------------------
@@ -184,11 +668,8 @@ HAS_WORKFLOW = all((ROOT / p).exists() for p in WORKFLOW_FILES) and \
 SNAKEMAKE = shutil.which("snakemake") or str(Path(sys.executable).with_name("snakemake"))
 
 
-@pytest.fixture(scope="module")
-def workflow_copy(tmp_path_factory):
-    if not HAS_WORKFLOW or not Path(SNAKEMAKE).exists():
-        pytest.skip("the Snakemake workflow (Snakefile, config/, workflow/schemas/) does not exist yet")
-    dest = tmp_path_factory.mktemp("workflow")
+def _workflow_copy(dest: Path) -> Path:
+    dest.mkdir(parents=True)
     for p in WORKFLOW_FILES:
         src = ROOT / p
         (shutil.copytree if src.is_dir() else shutil.copy)(src, dest / p)
@@ -199,18 +680,47 @@ def workflow_copy(tmp_path_factory):
 
 def _dry_run(workdir: Path, config: dict | str) -> subprocess.CompletedProcess:
     path = workdir / "bad.yaml"
-    path.write_text(config if isinstance(config, str) else yaml.safe_dump(config))
+    path.write_text(config if isinstance(config, str) else yaml.safe_dump(config, allow_unicode=True))
     return subprocess.run([SNAKEMAKE, "-n", "-j1", "--configfile", str(path)], cwd=workdir,
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=300)
 
 
-def _smoke_config(workdir: Path) -> dict:
-    return yaml.safe_load((workdir / "config" / "smoke.yaml").read_text())
+def _smoke_config() -> dict:
+    return yaml.safe_load((ROOT / "config" / "smoke.yaml").read_text())
 
 
-def test_workflow_accepts_smoke_config(workflow_copy):
+def _with(keys: tuple, value) -> dict:
+    config = copy.deepcopy(_smoke_config())
+    node = config
+    for key in keys[:-1]:
+        node = node.setdefault(key, {})
+    node[keys[-1]] = copy.deepcopy(value)
+    return config
+
+
+WORKFLOW_CASES = {**{f"bad: {c}": _with(*TABLE[c].workflow) for c in TABLE_IDS if TABLE[c].workflow},
+                  **{f"good: {c}": _with(*GOOD[c].workflow) for c in GOOD_IDS if GOOD[c].workflow},
+                  "control: smoke": _smoke_config()}
+
+
+@pytest.fixture(scope="module")
+def workflow_outcomes(tmp_path_factory):
+    """Every workflow cell's dry run, two at a time, each in its own copy."""
+    if not HAS_WORKFLOW or not Path(SNAKEMAKE).exists():
+        pytest.skip("the Snakemake workflow (Snakefile, config/, workflow/schemas/) does not exist yet")
+    base = tmp_path_factory.mktemp("workflows")
+
+    def run(item):
+        i, (name, config) = item
+        return name, _dry_run(_workflow_copy(base / f"w{i}"), config)
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        return dict(pool.map(run, enumerate(WORKFLOW_CASES.items())))
+
+
+def test_workflow_accepts_smoke_config(workflow_outcomes):
     """Control: the unmodified smoke config passes the dry run."""
-    proc = _dry_run(workflow_copy, _smoke_config(workflow_copy))
+    proc = workflow_outcomes["control: smoke"]
     assert proc.returncode == 0, proc.stderr[-2000:]
 
 
@@ -220,29 +730,48 @@ WORKFLOW_GAPS: dict[str, str] = {}  # cases the workflow does not catch yet, as 
 @pytest.mark.parametrize("case", [
     pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=WORKFLOW_GAPS[c])) if c in WORKFLOW_GAPS else c
     for c in TABLE_IDS if TABLE[c].workflow])
-def test_workflow_rejects(case, workflow_copy):
-    bad = TABLE[case]
-    keys, value = bad.workflow
-    config = copy.deepcopy(_smoke_config(workflow_copy))
-    node = config
-    for key in keys[:-1]:
-        node = node.setdefault(key, {})
-    node[keys[-1]] = value
-    proc = _dry_run(workflow_copy, config)
+def test_workflow_rejects(case, workflow_outcomes):
+    proc = workflow_outcomes[f"bad: {case}"]
     assert proc.returncode != 0, f"snakemake accepted {case}"
-    _expect(proc.stdout + proc.stderr, bad)
+    _expect(proc.stdout + proc.stderr, TABLE[case], workflow=True)
 
 
-def test_workflow_rejects_unknown_top_level_key(workflow_copy):
-    config = _smoke_config(workflow_copy)
+WORKFLOW_GOOD_GAPS = {
+    "N=5.0": "workflow/rules/common.smk names a point's files after the grid's N as written "
+             "(f50_N5.0_phi0.5/), which no rule's wildcards produce: MissingInputException. The scene "
+             "holds N = 5; the workflow helper's fix: name points after the canonical scene",
+}
+
+
+@pytest.mark.parametrize("case", [
+    pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=WORKFLOW_GOOD_GAPS[c]))
+    if c in WORKFLOW_GOOD_GAPS else c for c in GOOD_IDS if GOOD[c].workflow])
+def test_workflow_accepts_canonical(case, workflow_outcomes):
+    proc = workflow_outcomes[f"good: {case}"]
+    assert proc.returncode == 0, proc.stderr[-2000:]
+
+
+@pytest.mark.xfail(strict=True, reason="workflow/rules/common.smk lets SceneError propagate at parse time "
+                   "and snakemake prints its frames; the workflow helper's fix: sys.exit(message)")
+def test_workflow_refusal_shows_no_traceback(workflow_outcomes):
+    proc = workflow_outcomes["bad: Gamma=1e300"]
+    assert proc.returncode != 0 and 'File "' not in proc.stdout + proc.stderr
+
+
+def test_workflow_rejects_unknown_top_level_key(tmp_path):
+    if not HAS_WORKFLOW:
+        pytest.skip("no workflow")
+    config = _smoke_config()
     config["colour"] = "red"
-    proc = _dry_run(workflow_copy, config)
+    proc = _dry_run(_workflow_copy(tmp_path / "w"), config)
     assert proc.returncode != 0
     assert "colour" in proc.stdout + proc.stderr
 
 
-def test_workflow_rejects_non_yaml_config(workflow_copy):
-    proc = _dry_run(workflow_copy, "scene: {grains: [\n  : :")
+def test_workflow_rejects_non_yaml_config(tmp_path):
+    if not HAS_WORKFLOW:
+        pytest.skip("no workflow")
+    proc = _dry_run(_workflow_copy(tmp_path / "w"), "scene: {grains: [\n  : :")
     assert proc.returncode != 0
     # snakemake's own message; it does not name the file
     assert "not valid JSON or YAML" in proc.stdout + proc.stderr

@@ -3,22 +3,34 @@
     granpipe simulate --n 5 --phi 0.5 --f 50 --gamma 20 --periods 1000 -o run.nc
     granpipe simulate --scene scene.yaml --integrator verlet --dt 1e-8 -o run.nc
     granpipe collide --partner wall --speed 1.0 --wall-speed 0.3 --json
+    granpipe parameters
 
 Options given on the command line override the scene file. Invalid input
-exits with status 2 and a message naming the parameter and its allowed range,
-before any simulation runs.
+(a parameter out of its range, an unreadable scene file, an output path that
+cannot be written, a scene too large for the memory limit) exits with status
+2 and a message naming the parameter and its allowed range, before any
+simulation runs. Numbers are read as the scene file's YAML would read them
+wherever they are plain decimals (5, 5.0, 1e-8); the scene judges them, so
+``--n 5.0`` is 5 and ``--n 5.5`` is refused, as in a scene file.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import re
 import signal
 import sys
 import threading
+from pathlib import Path
 from typing import Sequence
 
 from granpipe import __version__
+
+
+class UsageError(ValueError):
+    """A command-line value that is not a scene parameter is invalid."""
 
 
 def _overrides(args: argparse.Namespace) -> dict:
@@ -38,59 +50,130 @@ def _overrides(args: argparse.Namespace) -> dict:
     return {s: keys for s, keys in out.items() if keys}
 
 
-def _window(text: str) -> list[float]:
-    from granpipe.scene import SceneError
+def _window(text: str) -> list:
+    parts = text.split(":")
+    if len(parts) != 2:
+        raise UsageError(f"--trajectory = {text!r}: must be FIRST:LAST periods, e.g. 995:1000")
+    return [_scalar(p) for p in parts]
 
-    try:
-        first, last = (float(p) for p in text.split(":"))
-    except ValueError:
-        raise SceneError(f"--trajectory = {text!r}: must be FIRST:LAST periods, e.g. 995:1000") from None
-    return [first, last]
+
+_DECIMAL = re.compile(r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?|[+-]?(nan|inf|infinity)",
+                      re.IGNORECASE)
 
 
 def _scalar(text: str) -> int | float | str:
     """A number as written (int if integral), else the text: the scene, not
     argparse, judges every value, so that each error names the scene
-    parameter and its allowed range (tests/test_bad_input.py)."""
-    for kind in (int, float):
-        try:
-            return kind(text)
-        except ValueError:
-            pass
-    return text
+    parameter and its allowed range (tests/test_bad_input.py). Only ASCII
+    decimals are numbers (Python's int() also reads '５' and '1_000')."""
+    if not _DECIMAL.fullmatch(text.strip()):
+        return text
+    try:
+        return int(text)
+    except ValueError:
+        return float(text)
+
+
+def _check_output(path_text: str) -> Path:
+    """Refuse, before the run, an output path that cannot be written: its
+    folder is made (as the write would make it) and a probe file, named as the
+    write's temporary file, is created in it and removed."""
+    from granpipe.tempfiles import temporary_path
+
+    path = Path(path_text)
+    try:
+        if not path_text or path_text.endswith(os.sep) or path.is_dir():
+            raise UsageError(f"-o {path_text!r}: is a folder; give the path of a .nc file")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        probe = temporary_path(path)
+        probe.open("xb").close()
+        probe.unlink()
+    except FileExistsError:
+        raise UsageError(f"-o {path_text!r}: {path.parent} or a folder above it is a file") from None
+    except OSError as err:
+        raise UsageError(f"-o {path_text!r}: cannot be written ({err.strerror or err})") from None
+    return path
+
+
+def _memory_limit(args: argparse.Namespace) -> int | None:
+    from granpipe.resources import parse_limit_mb
+
+    if args.memory_limit_mb is None:
+        return None
+    return parse_limit_mb(args.memory_limit_mb, "--memory-limit-mb")
+
+
+def _load_scene(args: argparse.Namespace):
+    from granpipe.scene import Scene
+
+    if not args.scene:
+        return Scene().replace(**_overrides(args))
+    try:
+        scene = Scene.from_yaml(args.scene)
+    except OSError as err:
+        raise UsageError(f"--scene {args.scene!r}: cannot read it ({err.strerror or err})") from None
+    return scene.replace(**_overrides(args))
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from granpipe.datasets import write_netcdf
-    from granpipe.scene import Scene
+    from granpipe.resources import check_memory
     from granpipe.simulate import simulate
 
-    scene = Scene.from_yaml(args.scene) if args.scene else Scene()
-    scene = scene.replace(**_overrides(args))
+    scene = _load_scene(args)
+    output = _check_output(args.output)
+    check_memory(scene, _memory_limit(args))
     ds = simulate(scene, progress=args.progress)
-    write_netcdf(ds, args.output)
-    print(f"wrote {args.output}: {scene.grains.N} grains, {scene.integration.periods} periods, "
+    write_netcdf(ds, output)
+    print(f"wrote {output}: {scene.grains.N} grains, {scene.integration.periods} periods, "
           f"{ds.attrs['wall_clock_s']:.2f} s ({scene.integration.integrator})")
     return 0
 
 
+def _collision_speeds(args: argparse.Namespace) -> tuple[float, float]:
+    """--speed and --wall-speed in the ranges a collision scene can take: an
+    approach speed up to the scene's largest grain speed, a wall speed that
+    the slow drive of granpipe.collide reaches within the largest amplitude."""
+    import math
+
+    from granpipe.collide import SLOW_DRIVE_HZ
+    from granpipe.scene import SPEED_MAX_M_S, allowed, number
+
+    wall_max = 2.0 * math.pi * SLOW_DRIVE_HZ * allowed("drive.amplitude_m").high
+    speed = number(1.0e-6, SPEED_MAX_M_S).check("--speed", args.speed)
+    wall = number(0.0, wall_max).check("--wall-speed", args.wall_speed)
+    return speed, wall
+
+
 def _cmd_collide(args: argparse.Namespace) -> int:
     from granpipe.collide import collide
+    from granpipe.scene import Contact
 
+    speed, wall_speed = _collision_speeds(args)
     integration = {k: v for k, v in {"integrator": args.integrator, "dt_s": args.dt,
                                      "contact_steps": args.contact_steps}.items() if v is not None}
-    report = collide(args.partner, args.speed, args.wall_speed, integration=integration,
-                     eta_sep=args.eta_sep)
+    eta_sep = Contact.eta_sep if args.eta_sep is None else args.eta_sep
+    report = collide(args.partner, speed, wall_speed, integration=integration, eta_sep=eta_sep)
     out = report.to_dict()
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
-    print(f"{args.partner} collision at {args.speed:g} m/s (wall speed {args.wall_speed:g} m/s), "
+    print(f"{args.partner} collision at {speed:g} m/s (wall speed {wall_speed:g} m/s), "
           f"{report.integrator}, {report.wall_clock_s * 1e3:.1f} ms")
     print(f"{'quantity':<24}{'measured':>16}{'closed form':>16}{'rel. error':>12}")
     for name in ("duration_s", "velocity_restitution", "kinetic_energy_ratio", "peak_overlap_m"):
         m = out[name]
         print(f"{name:<24}{m['measured']:>16.10g}{m['closed_form']:>16.10g}{m['relative_error']:>12.2e}")
+    return 0
+
+
+def _cmd_parameters(args: argparse.Namespace) -> int:
+    from granpipe.scene import parameter_table
+
+    rows = parameter_table()
+    width = max(len(name) for name, _, _ in rows)
+    for name, default, allowed in rows:
+        print(f"{name:<{width}}  {json.dumps(default):>12}  {allowed}")
     return 0
 
 
@@ -103,14 +186,14 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--integrator", help="verlet or event (scene default if omitted)")
         p.add_argument("--dt", type=_scalar, help="fixed step of verlet [s]")
         p.add_argument("--contact-steps", type=_scalar, help="steps per contact duration of event")
-        p.add_argument("--eta-sep", type=_scalar, help="energy restitution of a contact, in (0, 1]")
+        p.add_argument("--eta-sep", type=_scalar, help="energy restitution of a contact (scene default if omitted)")
 
     sim = sub.add_parser("simulate", help="simulate one scene and write a netCDF file")
     sim.add_argument("--scene", help="scene YAML file (command-line options override it)")
     sim.add_argument("--n", type=_scalar, help="number of grains N")
-    sim.add_argument("--phi", type=_scalar, help="filling fraction phi = N d / L, in (0, 1)")
+    sim.add_argument("--phi", type=_scalar, help="filling fraction phi = N d / L")
     sim.add_argument("--f", type=_scalar, help="drive frequency [Hz]")
-    sim.add_argument("--gamma", type=_scalar, help="dimensionless acceleration Gamma >= 0")
+    sim.add_argument("--gamma", type=_scalar, help="dimensionless acceleration Gamma")
     sim.add_argument("--periods", type=_scalar, help="number of drive periods")
     sim.add_argument("--transient", type=_scalar, help="periods before episodes and impacts are recorded")
     sim.add_argument("--trajectory", action="append", metavar="FIRST:LAST",
@@ -118,16 +201,22 @@ def build_parser() -> argparse.ArgumentParser:
     integration_options(sim)
     sim.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                      help="progress bar on stderr (default: when stderr is a terminal)")
+    sim.add_argument("--memory-limit-mb", type=_scalar,
+                     help="refuse a scene whose arrays need more [MB] (default: $GRANPIPE_MEMORY_LIMIT_MB, "
+                          "else half the available memory)")
     sim.add_argument("-o", "--output", required=True, help="output netCDF path")
     sim.set_defaults(func=_cmd_simulate)
 
     col = sub.add_parser("collide", help="one collision against its closed form")
     col.add_argument("--partner", choices=("wall", "grain"), default="wall")
-    col.add_argument("--speed", type=float, default=1.0, help="approach speed [m/s]")
-    col.add_argument("--wall-speed", type=float, default=0.0, help="wall speed towards the grain [m/s]")
+    col.add_argument("--speed", type=_scalar, default=1.0, help="approach speed [m/s]")
+    col.add_argument("--wall-speed", type=_scalar, default=0.0, help="wall speed towards the grain [m/s]")
     integration_options(col)
     col.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    col.set_defaults(func=_cmd_collide, eta_sep=0.9)
+    col.set_defaults(func=_cmd_collide)
+
+    par = sub.add_parser("parameters", help="every scene parameter: default and allowed values")
+    par.set_defaults(func=_cmd_parameters)
     return parser
 
 
@@ -165,15 +254,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         name = signal.Signals(exc.signum).name
         print(f"granpipe: interrupted by {name}; no output written", file=sys.stderr)
         return 128 + exc.signum
-    except SceneError as err:
+    except (SceneError, UsageError) as err:   # ResourceError is a SceneError
         print(f"granpipe: error: {err}", file=sys.stderr)
         return 2
     except SimulationError as err:
         print(f"granpipe: error: {err}", file=sys.stderr)
         return 1
-    except FileNotFoundError as err:
-        print(f"granpipe: error: {err}", file=sys.stderr)
-        return 2
+    except OSError as err:   # writing the output failed after the run (disk full, ...)
+        print(f"granpipe: error: {err}; no output written", file=sys.stderr)
+        return 1
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)

@@ -25,7 +25,7 @@ import math
 from dataclasses import asdict, dataclass
 
 from granpipe import physics
-from granpipe.scene import Scene, SceneError
+from granpipe.scene import Contact, Scene, SceneError
 from granpipe.simulate import run_kernel
 from granpipe.kernels import layout as L
 
@@ -66,7 +66,7 @@ class CollisionReport:
 
 def collision_scene(partner: str, speed_m_s: float, wall_speed_m_s: float = 0.0,
                     integration: dict | None = None, grains: dict | None = None,
-                    eta_sep: float = 0.9, switch_width_m_s: float = 0.0) -> Scene:
+                    eta_sep: float = Contact.eta_sep, switch_width_m_s: float = 0.0) -> Scene:
     """The scene of one collision at approach speed ``speed_m_s`` [m/s].
 
     wall: one grain touching the left wall at t = 0, approaching it at
@@ -112,7 +112,7 @@ def collision_scene(partner: str, speed_m_s: float, wall_speed_m_s: float = 0.0,
 
 def collide(partner: str = "wall", speed_m_s: float = 1.0, wall_speed_m_s: float = 0.0,
             integration: dict | None = None, grains: dict | None = None,
-            eta_sep: float = 0.9, switch_width_m_s: float = 0.0) -> CollisionReport:
+            eta_sep: float = Contact.eta_sep, switch_width_m_s: float = 0.0) -> CollisionReport:
     """Run one collision and compare it with the closed-form Hertz results.
 
     ``switch_width_m_s`` is the width of the ramp of eta [m/s]; the default 0 is

@@ -22,6 +22,17 @@ observables    energy, impacts, episodes, trajectory_windows,
                trajectory_interval_s, peak_drop_ratio, *_capacity
 initial        positions_m, velocities_m_s (default: the paper's state)
 =============  ==============================================================
+
+Allowed values: every key declares its own (:class:`Allowed`, in the field's
+metadata); ``granpipe parameters`` prints them all with their defaults
+(:func:`parameter_table`). The ranges are generous physical bounds (grains of
+a nanometre to 10 m, soft gels to diamond, drives of 1 mHz to 1 MHz) chosen
+so that no derived quantity (:func:`granpipe.physics.derive`) can overflow;
+the scene checks that every derived quantity is finite all the same, in one
+place (:meth:`Scene.__post_init__`). An integral parameter takes an integer
+or a float of integral value (5.0 is 5); 5.5, "5" and true are refused. A
+scene that would not fit in memory is refused by :mod:`granpipe.resources`:
+that limit is the machine's, not the scene's.
 """
 
 from __future__ import annotations
@@ -29,131 +40,249 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import numbers
+import reprlib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Callable, ClassVar, Mapping
 
 import yaml
 
 INTEGRATORS = ("verlet", "event")
 SWITCH_RULES = ("ramp", "hysteresis")
 
+N_MAX = 100_000
+"""Most grains in a chain (the study's chains have 1 to 50)."""
+PERIODS_MAX = 10_000_000
+"""Most drive periods in a run (the paper runs 1000; 1e7 periods of the event
+integrator take about half an hour at N = 5)."""
+SPEED_MAX_M_S = 1.0e3
+"""Largest initial grain speed, and approach speed of a calibration collision
+(:mod:`granpipe.collide`) [m/s]: beyond it Hertz contact means nothing."""
+
 
 class SceneError(ValueError):
     """A scene parameter is missing, malformed or out of its allowed range."""
 
 
+_REPR = reprlib.Repr()
+_REPR.maxstring = _REPR.maxother = 60
+_REPR.maxlong = 40
+
+
 def _fail(path: str, value: Any, allowed: str) -> None:
-    raise SceneError(f"{path} = {value!r}: {allowed}")
+    # reprlib: a fuzzed value (a megabyte string, a deeply nested list) gives a short message
+    raise SceneError(f"{path} = {_REPR.repr(value)}: {allowed}")
 
 
-def _number(path: str, value: Any, allowed: str = "") -> float:
-    """A finite number; ``allowed`` (e.g. "> 0") completes a type error's range."""
-    what = f"must be a finite number {allowed}".rstrip()
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        _fail(path, value, what)
-    value = float(value)
-    if not math.isfinite(value):
-        _fail(path, value, what)
-    return value
-
-
-def _positive(path: str, value: Any) -> float:
-    value = _number(path, value, "> 0")
-    if value <= 0:
-        _fail(path, value, "must be > 0")
-    return value
-
-
-def _non_negative(path: str, value: Any) -> float:
-    value = _number(path, value, ">= 0")
-    if value < 0:
-        _fail(path, value, "must be >= 0")
-    return value
-
-
-def _integer(path: str, value: Any, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        if isinstance(value, float) and value.is_integer():
-            value = int(value)
-        else:
-            _fail(path, value, f"must be an integer >= {minimum}")
-    if value < minimum:
-        _fail(path, value, f"must be an integer >= {minimum}")
-    return value
-
-
-def _flag(path: str, value: Any) -> bool:
-    if not isinstance(value, bool):
-        _fail(path, value, "must be true or false")
-    return value
-
-
-def _open_unit(path: str, value: Any) -> float:
-    value = _number(path, value, "in the open interval (0, 1)")
-    if not 0.0 < value < 1.0:
-        _fail(path, value, "must lie in the open interval (0, 1)")
-    return value
+def _text_hint(value: Any) -> str:
+    """Why a number written as text was refused (YAML 1.1 reads 1e-8 as text)."""
+    if not isinstance(value, str) or not value.isascii():
+        return ""
+    try:
+        float(value)
+    except ValueError:
+        return ""
+    hint = "; a quoted number is text"
+    if "e" in value.lower():
+        hint += (" (YAML reads an exponent as a number only with a decimal point and a "
+                 "signed exponent: write 1.0e-8 or 1.0e+10)")
+    return hint
 
 
 @dataclass(frozen=True)
-class Grains:
+class Allowed:
+    """The values one parameter takes. :meth:`check` returns the value in its
+    canonical form (an int for an integral float, 0.0 for -0.0, a float for a
+    numpy scalar) or raises :class:`SceneError` with :meth:`describe` in it."""
+
+    kind: str                       # "integer", "number", "flag" or "choice"
+    low: float = -math.inf
+    high: float = math.inf
+    low_open: bool = False
+    high_open: bool = False
+    choices: tuple[str, ...] = ()
+    optional: bool = False          # None allowed: half of an either/or pair, or "not set"
+
+    def describe(self) -> str:
+        if self.kind == "flag":
+            return "must be true or false"
+        if self.kind == "choice":
+            return f"must be one of {', '.join(self.choices)}"
+        if self.kind == "integer":
+            what, bound = "an integer", lambda x: f"{int(x)}"
+        else:
+            what, bound = "a number", lambda x: f"{x:g}"
+        if math.isinf(self.low) and math.isinf(self.high):
+            return "must be a finite number"
+        left, right = "(" if self.low_open else "[", ")" if self.high_open else "]"
+        return f"must be {what} in {left}{bound(self.low)}, {bound(self.high)}{right}"
+
+    def contains(self, x: float) -> bool:
+        above = x > self.low if self.low_open else x >= self.low
+        below = x < self.high if self.high_open else x <= self.high
+        return above and below
+
+    def check(self, path: str, value: Any) -> Any:
+        if value is None and self.optional:
+            return None
+        if self.kind == "flag":
+            if not isinstance(value, bool):
+                _fail(path, value, self.describe())
+            return value
+        if self.kind == "choice":
+            if not isinstance(value, str) or value not in self.choices:
+                _fail(path, value, self.describe())
+            return value
+        x = self._real(path, value)
+        if not self.contains(x):
+            _fail(path, value, self.describe())
+        return x
+
+    def _real(self, path: str, value: Any) -> int | float:
+        """value as an int (integer kind) or a finite float, else a SceneError."""
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            _fail(path, value, self.describe() + _text_hint(value))
+        if self.kind == "integer" and isinstance(value, numbers.Integral):
+            return int(value)
+        try:
+            x = float(value)
+        except OverflowError:   # an int of 400 digits
+            _fail(path, value, self.describe())
+        if not math.isfinite(x) or (self.kind == "integer" and not x.is_integer()):
+            _fail(path, value, self.describe())
+        return int(x) if self.kind == "integer" else x + 0.0  # + 0.0: -0.0 is 0.0
+
+
+def integer(low: int, high: int) -> Allowed:
+    return Allowed("integer", low, high)
+
+
+def number(low: float = -math.inf, high: float = math.inf, *, low_open: bool = False,
+           high_open: bool = False, optional: bool = False) -> Allowed:
+    return Allowed("number", low, high, low_open, high_open, optional=optional)
+
+
+FLAG = Allowed("flag")
+
+
+def one_of(*choices: str) -> Allowed:
+    return Allowed("choice", choices=choices)
+
+
+def param(default: Any, allowed: Allowed) -> Any:
+    """A section field with its default and its allowed values."""
+    return field(default=default, metadata={"allowed": allowed})
+
+
+@dataclass(frozen=True)
+class EitherOr:
+    """Two keys of a section that say one thing two ways: exactly one is
+    given, and giving one (in a mapping, or to :meth:`Scene.replace`) clears
+    the other's default. ``other`` turns the given key's value into the
+    other key's, so that the other key's range holds too."""
+
+    keys: tuple[str, str]
+    relation: str
+    other: Callable[["Scene", str, float], float]
+
+
+def _tube_other(scene: "Scene", key: str, value: float) -> float:
+    return scene.grains.N * scene.grains.diameter_m / value   # L = N d / phi, phi = N d / L
+
+
+def _drive_other(scene: "Scene", key: str, value: float) -> float:
+    from granpipe import physics
+
+    f = scene.drive.frequency_Hz
+    if key == "Gamma":
+        return physics.amplitude_from_gamma_m(value, f)
+    return physics.gamma_from_amplitude(value, f)
+
+
+EITHER_OR: dict[str, EitherOr] = {
+    "tube": EitherOr(("phi", "length_m"), "phi = N d / L", _tube_other),
+    "drive": EitherOr(("Gamma", "amplitude_m"), "Gamma = A (2 pi f)^2 / g", _drive_other),
+}
+
+
+def allowed(path: str) -> Allowed:
+    """The allowed values of a parameter, e.g. ``allowed("drive.amplitude_m")``."""
+    section, key = path.split(".")
+    return next(f.metadata["allowed"] for f in fields(SECTIONS[section]) if f.name == key)
+
+
+def _clear_partner(section: str, values: dict, given: Mapping) -> None:
+    """Giving one key of an either/or pair clears the other (it is then derived)."""
+    pair = EITHER_OR.get(section)
+    if pair is None:
+        return
+    a, b = pair.keys
+    if a in given and b not in given:
+        values[b] = None
+    elif b in given and a not in given:
+        values[a] = None
+
+
+class _Section:
+    """Checks every field against its :class:`Allowed` (storing the canonical
+    value), then the either/or pair, then the section's own rules."""
+
+    section: ClassVar[str]
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            rule = f.metadata.get("allowed")
+            if rule is not None:
+                value = rule.check(f"{self.section}.{f.name}", getattr(self, f.name))
+                object.__setattr__(self, f.name, value)
+        pair = EITHER_OR.get(self.section)
+        if pair is not None:
+            given = {k: getattr(self, k) for k in pair.keys}
+            if sum(v is not None for v in given.values()) != 1:
+                _fail(self.section, given, f"give exactly one of {' and '.join(pair.keys)}")
+        self._check()
+
+    def _check(self) -> None:
+        """Rules that tie several keys of the section together."""
+
+
+@dataclass(frozen=True)
+class Grains(_Section):
     """Identical spheres [SI units]. Per-grain values can replace scalars later."""
 
-    N: int = 5
-    diameter_m: float = 5.0e-3
-    density_kg_m3: float = 7800.0
-    youngs_modulus_Pa: float = 1.0e10
-    poisson_ratio: float = 0.3
-
-    def __post_init__(self) -> None:
-        _integer("grains.N", self.N, 1)
-        _positive("grains.diameter_m", self.diameter_m)
-        _positive("grains.density_kg_m3", self.density_kg_m3)
-        _positive("grains.youngs_modulus_Pa", self.youngs_modulus_Pa)
-        nu = _number("grains.poisson_ratio", self.poisson_ratio, "in (-1, 0.5)")
-        if not -1.0 < nu < 0.5:
-            _fail("grains.poisson_ratio", nu, "must lie in (-1, 0.5)")
+    section: ClassVar[str] = "grains"
+    N: int = param(5, integer(1, N_MAX))
+    diameter_m: float = param(5.0e-3, number(1.0e-9, 10.0))
+    density_kg_m3: float = param(7800.0, number(1.0, 1.0e5))
+    youngs_modulus_Pa: float = param(1.0e10, number(1.0e3, 1.0e13))
+    poisson_ratio: float = param(0.3, number(-1.0, 0.5, low_open=True, high_open=True))
 
 
 @dataclass(frozen=True)
-class Tube:
-    """The tube, by filling fraction phi = N d / L or by its length L [m]."""
+class Tube(_Section):
+    """The tube, by filling fraction phi = N d / L or by its length L [m].
 
-    phi: float | None = 0.5
-    length_m: float | None = None
+    phi at most 0.999 keeps a clearance L - N d that the floats resolve (at
+    phi -> 1 it rounds to 0 and the fastest-impact estimate divides by 0)."""
 
-    def __post_init__(self) -> None:
-        if (self.phi is None) == (self.length_m is None):
-            _fail("tube", {"phi": self.phi, "length_m": self.length_m},
-                  "give exactly one of phi and length_m")
-        if self.phi is not None:
-            _open_unit("tube.phi", self.phi)
-        else:
-            _positive("tube.length_m", self.length_m)
+    section: ClassVar[str] = "tube"
+    phi: float | None = param(0.5, number(1.0e-6, 0.999, optional=True))
+    length_m: float | None = param(None, number(0.0, 1.0e4, low_open=True, optional=True))
 
 
 @dataclass(frozen=True)
-class Drive:
+class Drive(_Section):
     """Both walls vibrate in phase: x_wall(t) = x_wall(0) + A sin(2 pi f t)."""
 
-    Gamma: float | None = 20.0
-    amplitude_m: float | None = None
-    frequency_Hz: float = 50.0
-
-    def __post_init__(self) -> None:
-        if (self.Gamma is None) == (self.amplitude_m is None):
-            _fail("drive", {"Gamma": self.Gamma, "amplitude_m": self.amplitude_m},
-                  "give exactly one of Gamma and amplitude_m")
-        if self.Gamma is not None:
-            _non_negative("drive.Gamma", self.Gamma)
-        else:
-            _non_negative("drive.amplitude_m", self.amplitude_m)
-        _positive("drive.frequency_Hz", self.frequency_Hz)
+    section: ClassVar[str] = "drive"
+    Gamma: float | None = param(20.0, number(0.0, 1.0e6, optional=True))
+    amplitude_m: float | None = param(None, number(0.0, 100.0, optional=True))
+    frequency_Hz: float = param(50.0, number(1.0e-3, 1.0e6))
 
 
 @dataclass(frozen=True)
-class Contact:
+class Contact(_Section):
     """Hertz normal contact with asymmetric dissipation.
 
     F = eta k delta^(3/2), eta = 1 while the overlap grows, eta_sep while it
@@ -195,38 +324,26 @@ class Contact:
     step: the touching start does not converge as dt shrinks.
     """
 
-    eta_sep: float = 0.9
-    switch: str = "ramp"
-    switch_width_m_s: float = 1.0e-3
-    reload_speed_m_s: float = 1.0e-4
-
-    def __post_init__(self) -> None:
-        eta = _number("contact.eta_sep", self.eta_sep, "in (0, 1]")
-        if not 0.0 < eta <= 1.0:
-            _fail("contact.eta_sep", eta, "must lie in (0, 1]")
-        if self.switch not in SWITCH_RULES:
-            _fail("contact.switch", self.switch, f"must be one of {', '.join(SWITCH_RULES)}")
-        _non_negative("contact.switch_width_m_s", self.switch_width_m_s)
-        _non_negative("contact.reload_speed_m_s", self.reload_speed_m_s)
+    section: ClassVar[str] = "contact"
+    eta_sep: float = param(0.9, number(1.0e-3, 1.0))
+    switch: str = param("ramp", one_of(*SWITCH_RULES))
+    switch_width_m_s: float = param(1.0e-3, number(0.0, SPEED_MAX_M_S))
+    reload_speed_m_s: float = param(1.0e-4, number(0.0, SPEED_MAX_M_S))
 
 
 @dataclass(frozen=True)
-class Effects:
+class Effects(_Section):
     """Which physics is on; a disabled effect is compiled out of the kernel."""
 
-    dissipation: bool = True
-    wall_motion: bool = True
-    gravity: bool = False
-    gravity_m_s2: float = -9.81
-
-    def __post_init__(self) -> None:
-        for name in ("dissipation", "wall_motion", "gravity"):
-            _flag(f"effects.{name}", getattr(self, name))
-        _number("effects.gravity_m_s2", self.gravity_m_s2)
+    section: ClassVar[str] = "effects"
+    dissipation: bool = param(True, FLAG)
+    wall_motion: bool = param(True, FLAG)
+    gravity: bool = param(False, FLAG)
+    gravity_m_s2: float = param(-9.81, number(-1.0e4, 1.0e4))
 
 
 @dataclass(frozen=True)
-class Integration:
+class Integration(_Section):
     """Integrator and its settings.
 
     ``dt_s`` is the fixed step of ``verlet``; ``contact_steps`` is the number of
@@ -239,38 +356,29 @@ class Integration:
     impacts or trajectories (per-period energies are always recorded).
     """
 
-    integrator: str = "event"
-    dt_s: float = 1.0e-8
-    contact_steps: int = 32
-    closed_form_pairs: bool = True
-    periods: int = 1000
-    duration_s: float | None = None
-    transient_periods: int = 0
-    max_overlap_fraction: float = 0.05
-    min_steps_per_contact: int = 50
+    section: ClassVar[str] = "integration"
+    integrator: str = param("event", one_of(*INTEGRATORS))
+    dt_s: float = param(1.0e-8, number(1.0e-15, 1.0))
+    contact_steps: int = param(32, integer(8, 1_000_000))
+    closed_form_pairs: bool = param(True, FLAG)
+    periods: int = param(1000, integer(1, PERIODS_MAX))
+    duration_s: float | None = param(None, number(0.0, 1.0e10, low_open=True, optional=True))
+    transient_periods: int = param(0, integer(0, PERIODS_MAX - 1))
+    max_overlap_fraction: float = param(0.05, number(0.0, 0.5, low_open=True, high_open=True))
+    min_steps_per_contact: int = param(50, integer(1, 1_000_000))
 
-    def __post_init__(self) -> None:
-        if self.integrator not in INTEGRATORS:
-            _fail("integration.integrator", self.integrator,
-                  f"must be one of {', '.join(INTEGRATORS)}")
-        _positive("integration.dt_s", self.dt_s)
-        _integer("integration.contact_steps", self.contact_steps, 8)
-        _flag("integration.closed_form_pairs", self.closed_form_pairs)
-        _integer("integration.periods", self.periods, 1)
-        _integer("integration.transient_periods", self.transient_periods, 0)
-        if self.duration_s is not None:
-            _positive("integration.duration_s", self.duration_s)
+    def _check(self) -> None:
         if self.transient_periods >= self.periods:
             _fail("integration.transient_periods", self.transient_periods,
                   f"must be < integration.periods = {self.periods}")
-        frac = _number("integration.max_overlap_fraction", self.max_overlap_fraction, "in (0, 0.5)")
-        if not 0.0 < frac < 0.5:
-            _fail("integration.max_overlap_fraction", frac, "must lie in (0, 0.5)")
-        _integer("integration.min_steps_per_contact", self.min_steps_per_contact, 1)
+
+
+WINDOW_BOUND = number(0.0, PERIODS_MAX)
+"""Where a trajectory window's ends may lie [periods] (and within the run)."""
 
 
 @dataclass(frozen=True)
-class Observables:
+class Observables(_Section):
     """Which recordings the kernel makes; an unrequested one costs nothing.
 
     ``trajectory_windows`` are [first, last) period pairs; samples are taken
@@ -280,19 +388,18 @@ class Observables:
     a full buffer stops the run with an error, never drops data.
     """
 
-    energy: bool = True
-    impacts: bool = True
-    episodes: bool = True
+    section: ClassVar[str] = "observables"
+    energy: bool = param(True, FLAG)
+    impacts: bool = param(True, FLAG)
+    episodes: bool = param(True, FLAG)
     trajectory_windows: tuple[tuple[float, float], ...] = ()
-    trajectory_interval_s: float = 1.0e-4
-    peak_drop_ratio: float = 0.5
-    episodes_per_period: int = 400
-    impacts_per_period: int = 100
-    trajectory_capacity: int = 2_000_000
+    trajectory_interval_s: float = param(1.0e-4, number(1.0e-12, 1.0e6))
+    peak_drop_ratio: float = param(0.5, number(0.0, 1.0, low_open=True, high_open=True))
+    episodes_per_period: int = param(400, integer(1, 1_000_000))
+    impacts_per_period: int = param(100, integer(1, 1_000_000))
+    trajectory_capacity: int = param(2_000_000, integer(1, 10_000_000_000))
 
-    def __post_init__(self) -> None:
-        for name in ("energy", "impacts", "episodes"):
-            _flag(f"observables.{name}", getattr(self, name))
+    def _check(self) -> None:
         windows = self.trajectory_windows
         if not isinstance(windows, (list, tuple)):
             _fail("observables.trajectory_windows", windows,
@@ -302,38 +409,38 @@ class Observables:
             path = f"observables.trajectory_windows[{i}]"
             if not isinstance(w, (list, tuple)) or len(w) != 2:
                 _fail(path, w, "must be a pair [first, last) of periods")
-            a, b = _non_negative(path, w[0]), _non_negative(path, w[1])
+            a, b = (WINDOW_BOUND.check(path, x) for x in w)
             if b <= a:
                 _fail(path, w, "needs first < last")
             clean.append((a, b))
         object.__setattr__(self, "trajectory_windows", tuple(clean))
-        _positive("observables.trajectory_interval_s", self.trajectory_interval_s)
-        _open_unit("observables.peak_drop_ratio", self.peak_drop_ratio)
-        _integer("observables.episodes_per_period", self.episodes_per_period, 1)
-        _integer("observables.impacts_per_period", self.impacts_per_period, 1)
-        _integer("observables.trajectory_capacity", self.trajectory_capacity, 1)
 
     @property
     def trajectory(self) -> bool:
         return bool(self.trajectory_windows)
 
 
+INITIAL_VALUES = {"positions_m": number(), "velocities_m_s": number(-SPEED_MAX_M_S, SPEED_MAX_M_S)}
+"""What each grain's initial value may be (positions must also lie in the tube)."""
+
+
 @dataclass(frozen=True)
-class Initial:
+class Initial(_Section):
     """Initial state; None means the paper's: at rest, each grain barely
     touching the next, the leftmost barely touching the left wall."""
 
+    section: ClassVar[str] = "initial"
     positions_m: tuple[float, ...] | None = None
     velocities_m_s: tuple[float, ...] | None = None
 
-    def __post_init__(self) -> None:
-        for name in ("positions_m", "velocities_m_s"):
+    def _check(self) -> None:
+        for name, allowed in INITIAL_VALUES.items():
             value = getattr(self, name)
             if value is None:
                 continue
             if not isinstance(value, (list, tuple)):
                 _fail(f"initial.{name}", value, "must be a list of numbers, one per grain")
-            clean = tuple(_number(f"initial.{name}[{i}]", x) for i, x in enumerate(value))
+            clean = tuple(allowed.check(f"initial.{name}[{i}]", x) for i, x in enumerate(value))
             object.__setattr__(self, name, clean)
 
 
@@ -363,6 +470,10 @@ class Scene:
     initial: Initial = field(default_factory=Initial)
 
     def __post_init__(self) -> None:
+        for name, section in SECTIONS.items():
+            if not isinstance(getattr(self, name), section):
+                _fail(name, getattr(self, name),
+                      f"must be a granpipe.scene.{section.__name__} (Scene.from_dict takes mappings)")
         n = self.grains.N
         for name in ("positions_m", "velocities_m_s"):
             value = getattr(self.initial, name)
@@ -377,17 +488,29 @@ class Scene:
         if integ.duration_s is not None and integ.duration_s > run_s * (1 + 1e-12):
             _fail("integration.duration_s", integ.duration_s,
                   f"must be <= integration.periods / f = {run_s:g} s")
-        # Geometry checks that need several sections at once.
+        self._check_either_or_partners()
         from granpipe import physics
 
-        if self.tube.length_m is not None and self.tube.length_m <= n * self.grains.diameter_m:
-            _fail("tube.length_m", self.tube.length_m,
-                  f"must exceed N d = {n * self.grains.diameter_m:g} m")
+        _check_derived(self)
         if self.initial.positions_m is not None:
             physics.check_initial_positions(self)
         # The step guard belongs to validation, so that a scene that cannot run
         # fails where it is made (a Snakemake config at parse time), not in a job.
         physics.check_resolvable(self)
+
+    def _check_either_or_partners(self) -> None:
+        """The key of a pair that was not given, derived from the one that was,
+        must lie in its own range: phi = 0.5 of 1e5 grains of 10 m is a tube
+        longer than any allowed, and a length at or below N d a phi >= 1."""
+        for name, pair in EITHER_OR.items():
+            section = getattr(self, name)
+            given, other = pair.keys if getattr(section, pair.keys[0]) is not None else pair.keys[::-1]
+            value = getattr(section, given)
+            derived = pair.other(self, given, value)
+            other_allowed = allowed(f"{name}.{other}")
+            if not (math.isfinite(derived) and other_allowed.contains(derived)):
+                _fail(f"{name}.{given}", value,
+                      f"gives {other} = {derived:.6g} ({pair.relation}), which {other_allowed.describe()}")
 
     # -- construction -------------------------------------------------------
     @classmethod
@@ -397,36 +520,20 @@ class Scene:
             _fail("scene", data, "must be a mapping of sections")
         unknown = set(data) - set(SECTIONS)
         if unknown:
-            _fail("scene", sorted(unknown), f"unknown section; allowed: {', '.join(SECTIONS)}")
-        parts = {}
-        for name, section in SECTIONS.items():
-            values = data.get(name) or {}
-            if not isinstance(values, Mapping):
-                _fail(name, values, "must be a mapping")
-            allowed = {f.name for f in fields(section)}
-            unknown = set(values) - allowed
-            if unknown:
-                _fail(f"{name}.{sorted(unknown)[0]}", values[sorted(unknown)[0]],
-                      f"unknown key; allowed: {', '.join(sorted(allowed))}")
-            values = dict(values)
-            # Giving one of an either/or pair clears the default of the other.
-            if name == "tube" and "length_m" in values and "phi" not in values:
-                values["phi"] = None
-            if name == "drive" and "amplitude_m" in values and "Gamma" not in values:
-                values["Gamma"] = None
-            try:
-                parts[name] = section(**values)
-            except TypeError as err:
-                raise SceneError(f"{name}: {err}") from None
-        return cls(**parts)
+            _fail("scene", sorted(unknown, key=str), f"unknown section; allowed: {', '.join(SECTIONS)}")
+        return cls(**{name: _section_from(name, data.get(name)) for name in SECTIONS})
 
     @classmethod
     def from_yaml(cls, path: str | Path) -> "Scene":
-        text = Path(path).read_text()
+        """A scene from a YAML file; OSError (missing file, a folder) passes through."""
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except UnicodeDecodeError:
+            raise SceneError(f"scene file {path}: not UTF-8 text") from None
         try:
             data = yaml.safe_load(text)
-        except yaml.YAMLError as err:
-            raise SceneError(f"scene file {path}: not valid YAML ({err})") from None
+        except (yaml.YAMLError, RecursionError) as err:
+            raise SceneError(f"scene file {path}: not valid YAML ({_REPR.repr(str(err))})") from None
         return cls.from_dict(data)
 
     def to_dict(self) -> dict[str, Any]:
@@ -441,13 +548,56 @@ class Scene:
         for name, values in sections.items():
             if name not in SECTIONS:
                 _fail("scene", name, f"unknown section; allowed: {', '.join(SECTIONS)}")
+            if not isinstance(values, Mapping):
+                _fail(name, values, "must be a mapping")
             data[name].update(values)
-            if name == "tube" and "length_m" in values and "phi" not in values:
-                data[name]["phi"] = None
-            if name == "tube" and "phi" in values and "length_m" not in values:
-                data[name]["length_m"] = None
-            if name == "drive" and "amplitude_m" in values and "Gamma" not in values:
-                data[name]["Gamma"] = None
-            if name == "drive" and "Gamma" in values and "amplitude_m" not in values:
-                data[name]["amplitude_m"] = None
+            _clear_partner(name, data[name], given=values)
         return Scene.from_dict(data)
+
+
+def _section_from(name: str, values: Any):
+    """One section from its mapping (None or absent: all defaults)."""
+    section = SECTIONS[name]
+    values = {} if values is None else values
+    if not isinstance(values, Mapping):
+        _fail(name, values, "must be a mapping")
+    allowed = [f.name for f in fields(section)]
+    unknown = sorted((k for k in values if k not in allowed), key=str)
+    if unknown:
+        _fail(f"{name}.{unknown[0]}", values[unknown[0]], f"unknown key; allowed: {', '.join(sorted(allowed))}")
+    values = dict(values)
+    _clear_partner(name, values, given=values)
+    return section(**values)
+
+
+def _check_derived(scene: Scene) -> None:
+    """Every derived quantity finite: the one place that makes sure the
+    ranges above keep the physics in floating point."""
+    from granpipe import physics
+
+    try:
+        derived = physics.derive(scene)
+        bad = {k: v for k, v in derived.__dict__.items() if not math.isfinite(v)}
+    except (ArithmeticError, ValueError) as err:
+        bad = {"error": str(err)}
+    if bad:
+        raise SceneError(f"scene: derived quantities not finite ({_REPR.repr(bad)}); "
+                         f"bring grains, tube and drive towards ordinary magnitudes")
+
+
+def parameter_table() -> list[tuple[str, Any, str]]:
+    """(parameter, default, allowed values) for every key of every section."""
+    rows = []
+    for name, section in SECTIONS.items():
+        for f in fields(section):
+            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+            allowed = f.metadata.get("allowed")
+            if allowed is not None:
+                text = allowed.describe().removeprefix("must be ")
+            elif name == "initial":
+                text = (f"a list of N numbers, each {INITIAL_VALUES[f.name].describe().removeprefix('must be ')}"
+                        + (", inside the tube" if f.name == "positions_m" else ""))
+            else:
+                text = f"a list of [first, last) pairs, each {WINDOW_BOUND.describe().removeprefix('must be ')}"
+            rows.append((f"{name}.{f.name}", default, text + (" or null" if allowed and allowed.optional else "")))
+    return rows
