@@ -383,21 +383,27 @@ def _run_cli(argv, capsys) -> tuple[int, str]:
     return code, capsys.readouterr().err
 
 
+def _simulate_argv(how: str, flags: tuple[str, ...] | None, scene: dict | None, folder: Path) -> list[str]:
+    """`granpipe simulate` saying a row's input by flags or by a scene file
+    (skips the cell where that interface cannot say it)."""
+    if how == "flags":
+        if flags is None:
+            pytest.skip("no command-line flag says this; covered by the scene file")
+        return ["simulate", *flags]
+    if scene is None or any(isinstance(v, np.generic) for s in scene.values() if isinstance(s, dict)
+                            for v in s.values()):
+        pytest.skip("only the command line (or only the API) can say this")
+    path = folder / "scene.yaml"
+    path.write_text(yaml.safe_dump(scene, allow_unicode=True))
+    return ["simulate", "--scene", str(path)]
+
+
 @pytest.mark.parametrize("how", ["flags", "scene file"])
 @pytest.mark.parametrize("case", TABLE_IDS)
 def test_cli_rejects(case, how, tmp_path, capsys):
     bad = TABLE[case]
     out = tmp_path / "run.nc"
-    if how == "flags":
-        if bad.flags is None:
-            pytest.skip("no command-line flag for this parameter; covered by the scene file")
-        argv = ["simulate", *bad.flags, *NO_RUN, "-o", str(out)]
-    else:
-        if bad.scene is None:
-            pytest.skip("only the command line can say this")
-        scene = tmp_path / "scene.yaml"
-        scene.write_text(yaml.safe_dump(bad.scene, allow_unicode=True))
-        argv = ["simulate", "--scene", str(scene), *NO_RUN, "-o", str(out)]
+    argv = _simulate_argv(how, bad.flags, bad.scene, tmp_path) + [*NO_RUN, "-o", str(out)]
     code, err = _run_cli(argv, capsys)
     assert code == 2
     assert err.startswith("granpipe: error: "), err
@@ -411,16 +417,7 @@ def test_cli_accepts_canonical(case, how, tmp_path, capsys):
     """A one-period run; the output's scene holds the canonical value."""
     good = GOOD[case]
     out = tmp_path / "run.nc"
-    if how == "flags":
-        if good.flags is None:
-            pytest.skip("no command-line flag says this")
-        argv = ["simulate", *good.flags]
-    else:
-        if any(isinstance(v, np.generic) for s in good.scene.values() for v in s.values()):
-            pytest.skip("a numpy scalar exists in the API only")
-        scene = tmp_path / "scene.yaml"
-        scene.write_text(yaml.safe_dump(good.scene))
-        argv = ["simulate", "--scene", str(scene)]
+    argv = _simulate_argv(how, good.flags, good.scene, tmp_path)
     if good.path != "integration.periods":
         argv += ["--periods", "1"]
     code, err = _run_cli(argv + ["--integrator", "verlet", "--dt", "1e-7", "-o", str(out)], capsys)

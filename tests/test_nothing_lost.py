@@ -18,12 +18,14 @@ import threading
 import time
 from pathlib import Path
 
+import netCDF4
 import numpy as np
 import pytest
 import xarray as xr
 import yaml
 
-from granpipe.datasets import CorruptDatasetError, open_dataset, write_netcdf
+from granpipe.datasets import (DIGEST_ATTRIBUTE, CorruptDatasetError, content_digest, job_output_of,
+                               make_dataset, open_dataset, open_rule_input, write_netcdf)
 from granpipe.scene import Scene
 from granpipe.simulate import simulate
 
@@ -146,3 +148,186 @@ def test_foreign_netcdf_is_refused(tmp_path):
     xr.Dataset({"a": ("x", np.arange(3.0))}).to_netcdf(path, engine="netcdf4")
     with pytest.raises(CorruptDatasetError, match="not written by granpipe"):
         open_dataset(path)
+
+
+# --- checksummed data (issue 14): damage in the middle of the data is detected ----
+
+def _flip(path: Path, offset: int, out: Path) -> Path:
+    data = bytearray(path.read_bytes())
+    data[offset] ^= 0xFF
+    out.write_bytes(bytes(data))
+    return out
+
+
+@pytest.fixture(scope="module")
+def large_file(tmp_path_factory):
+    """A file made mostly of one incompressible variable (4 MB of random
+    positions), with a known, uncompressed time coordinate."""
+    n = 100_000
+    rng = np.random.default_rng(7)
+    time = np.arange(n) * 1.0e-6 + 0.125
+    ds = make_dataset({"x": rng.random((n, 5))}, {"time": time, "grain": np.arange(5)},
+                      {"scene": Scene().to_json(), "E_note": 1.5})
+    return write_netcdf(ds, tmp_path_factory.mktemp("large") / "run.nc"), time
+
+
+def test_every_variable_carries_chunk_checksums(large_file):
+    path, _ = large_file
+    with netCDF4.Dataset(path) as nc:
+        for name, var in nc.variables.items():
+            assert var.filters()["fletcher32"], name
+        assert nc.variables["x"].filters()["zlib"]
+
+
+def test_flipped_byte_in_the_middle_of_the_data_is_detected(large_file, tmp_path):
+    path, _ = large_file
+    bad = _flip(path, path.stat().st_size // 2, tmp_path / "run.nc")
+    netCDF4.Dataset(bad).close()   # the header is intact: a header-only check passes it
+    with xr.open_dataset(bad, engine="netcdf4") as lazy:   # lazily opened: nothing read yet
+        with pytest.raises(RuntimeError, match="HDF error"):
+            lazy.x.load()
+    with pytest.raises(CorruptDatasetError, match=r"run.nc: not a readable netCDF"):
+        open_dataset(bad)
+
+
+def test_flipped_byte_in_an_uncompressed_coordinate_is_detected(large_file, tmp_path):
+    """Coordinates are stored uncompressed: before the checksums a flip in the
+    time coordinate changed a time silently (compressed data had zlib's own check)."""
+    path, time = large_file
+    data = path.read_bytes()
+    offset = data.find(time[50_000:50_002].tobytes())
+    assert offset > 0, "the time coordinate's bytes are not where the test looks"
+    bad = _flip(path, offset + 3, tmp_path / "run.nc")
+    netCDF4.Dataset(bad).close()
+    with pytest.raises(CorruptDatasetError, match="run.nc"):
+        open_dataset(bad)
+
+
+def test_flipped_byte_in_a_scalar_or_an_attribute_is_detected(good_summary, tmp_path):
+    """Scalars (most of a summary) sit outside any chunk: before the digest a
+    flip in E_t changed it silently. Attributes sit in the header, which
+    HDF5 checksums itself; the digest covers them too."""
+    path, summary = good_summary
+    data = path.read_bytes()
+    offset = data.find(np.float64(summary.E_t).tobytes())
+    assert offset > 0
+    with pytest.raises(CorruptDatasetError, match="do not match their checksum"):
+        open_dataset(_flip(path, offset + 2, tmp_path / "summary.nc"))
+    offset = data.find(b'"eta_sep": 0.9')
+    assert offset > 0
+    bad = bytearray(data)
+    bad[offset + len(b'"eta_sep": 0.')] = ord("8")
+    (tmp_path / "scene.nc").write_bytes(bytes(bad))
+    with pytest.raises(CorruptDatasetError, match="scene.nc"):   # HDF5's header checksum, or the digest
+        open_dataset(tmp_path / "scene.nc")
+
+
+@pytest.fixture(scope="module")
+def good_summary(tmp_path_factory):
+    from granpipe.analysis import summarize_run
+
+    scene = Scene().replace(integration={"dt_s": 1.0e-7, "periods": 8, "transient_periods": 2})
+    summary = summarize_run(simulate(scene, progress=False), window=(2, 8), energy_window=(4, 8))
+    path = write_netcdf(summary, tmp_path_factory.mktemp("summary") / "G20.nc")
+    return path, summary
+
+
+def test_summary_round_trips_its_digest(good_summary):
+    """No false alarm: every kind of scalar and attribute of a summary reads back to its digest."""
+    path, summary = good_summary
+    back = open_dataset(path)
+    assert back.attrs[DIGEST_ATTRIBUTE] == content_digest(back)
+    assert float(back.E_t) == float(summary.E_t)
+
+
+def test_file_without_checksums_still_reads(tmp_path):
+    """Files written before the checksums (no digest attribute) are read as before."""
+    ds = make_dataset({"kinetic_energy": np.arange(3.0)}, {"period": np.arange(3)}, {"scene": "{}"})
+    ds.to_netcdf(tmp_path / "old.nc", engine="netcdf4")
+    assert open_dataset(tmp_path / "old.nc").kinetic_energy.values.tolist() == [0.0, 1.0, 2.0]
+
+
+# --- a rule that meets a damaged input has it rebuilt -----------------------------
+
+def _results_tree(root: Path, source: Path) -> dict[str, Path]:
+    batch = root / "results" / "runs" / "f50_N5_phi0.5" / "b001"
+    other = root / "results" / "runs" / "f50_N5_phi0.5" / "b002"
+    sweep = root / "results" / "sweeps" / "fig5_energy.nc"
+    for folder in (batch, other, sweep.parent):
+        folder.mkdir(parents=True)
+    data = source.read_bytes()
+    for target in (batch / "G20.nc", batch / "G21.nc", other / "G40.nc", sweep):
+        target.write_bytes(data)
+    return {"batch": batch, "other": other, "sweep": sweep}
+
+
+def test_rule_input_damaged_removes_its_batch_folder(good_summary, tmp_path, monkeypatch):
+    path, _ = good_summary
+    tree = _results_tree(tmp_path, path)
+    monkeypatch.chdir(tmp_path)
+    relative = Path("results/runs/f50_N5_phi0.5/b001/G20.nc")
+    data = bytearray(relative.read_bytes())
+    data[: len(data) // 2] = b"\0" * (len(data) // 2)
+    relative.write_bytes(bytes(data))
+    with pytest.raises(CorruptDatasetError) as err:
+        open_rule_input(relative)
+    message = str(err.value)
+    assert str(relative) in message and "removed results/runs/f50_N5_phi0.5/b001" in message
+    assert "the next snakemake run rebuilds it" in message
+    assert not tree["batch"].exists()   # the job's output: snakemake reruns the job
+    assert (tree["other"] / "G40.nc").exists() and tree["sweep"].exists()
+
+
+def test_rule_input_damaged_single_file_is_removed_alone(good_summary, tmp_path):
+    path, _ = good_summary
+    tree = _results_tree(tmp_path, path)
+    sweep = tree["sweep"]
+    sweep.write_bytes(sweep.read_bytes()[:-100])
+    with pytest.raises(CorruptDatasetError, match="removed .*fig5_energy.nc"):
+        open_rule_input(sweep)
+    assert not sweep.exists() and sweep.parent.exists() and (tree["batch"] / "G20.nc").exists()
+
+
+def test_rule_input_intact_or_missing_removes_nothing(good_summary, tmp_path):
+    path, _ = good_summary
+    tree = _results_tree(tmp_path, path)
+    assert float(open_rule_input(tree["batch"] / "G20.nc").E_t) > 0
+    with pytest.raises(FileNotFoundError):
+        open_rule_input(tree["batch"] / "G99.nc")
+    assert sorted(p.name for p in tree["batch"].iterdir()) == ["G20.nc", "G21.nc"]
+
+
+def test_job_output_of():
+    assert job_output_of("results/runs/s/b001/G1.nc") == Path("results/runs/s/b001")
+    assert job_output_of("/x/results/summaries/s/b001/G1.nc") == Path("/x/results/summaries/s/b001")
+    assert job_output_of("results/sweeps/fig5.nc") == Path("results/sweeps/fig5.nc")
+    assert job_output_of("elsewhere/runs/s/b001/G1.nc") == Path("elsewhere/runs/s/b001/G1.nc")
+
+
+@pytest.mark.slow
+def test_workflow_rebuilds_a_run_whose_data_is_damaged(tmp_path):
+    """The whole loop, for real: a run file damaged in its data (a flipped byte
+    in the time coordinate) passes the parse-time header check; the summarize
+    job that reads it fails naming the file and removes its batch folder; the
+    next snakemake run simulates the batch again and summarizes it."""
+    from test_workflow import TINY, Workflow
+
+    work = Workflow.create(tmp_path, TINY)
+    runs = Path("results/runs/f50_N5_phi0.5/b020")
+    target = "results/summaries/f50_N5_phi0.5/b020"
+    work.snakemake(target)
+    run = work.root / runs / "G20.nc"
+    time_s = open_dataset(run).time.values
+    offset = run.read_bytes().find(time_s[len(time_s) // 2:len(time_s) // 2 + 2].tobytes())
+    assert offset > 0
+    _flip(run, offset + 3, run)
+    planned = work.snakemake("--dry-run", target)
+    assert "Nothing to be done" in planned.stdout + planned.stderr   # its header is sound
+    failed = work.snakemake("--forcerun", "summarize", target, check=False)
+    assert failed.returncode != 0
+    log = (work.root / "results" / "logs" / "summarize" / "f50_N5_phi0.5" / "b020.log").read_text()
+    assert f"{runs / 'G20.nc'}: not a readable netCDF" in log and f"removed {runs}" in log, log
+    assert not (work.root / runs).exists()
+    rebuilt = work.snakemake(target)
+    assert "rule simulate" in rebuilt.stdout + rebuilt.stderr
+    assert np.array_equal(open_dataset(run).time.values, time_s)

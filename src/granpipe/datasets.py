@@ -5,12 +5,17 @@ dimensions, units and meaning; :func:`make_dataset` checks each variable
 against the registry and attaches the CF attributes, so no code sprinkles
 metadata by hand. :func:`write_netcdf` writes through a temporary file and a
 rename, so an interrupted run never leaves a half-written file;
-:func:`open_dataset` refuses a truncated or corrupt one with a clear error.
+:func:`open_dataset` refuses a truncated or corrupt one with a clear error
+(per-chunk checksums, :data:`CHECKSUM`, and a digest of the rest), and
+:func:`open_rule_input` also removes it so that the workflow rebuilds it.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
+import shutil
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -138,11 +143,50 @@ trajectory samples and 1.3e4 episodes) levels 1 / 2 / 4 / 6 give 9.89 / 9.88 /
 5.1 MB at level 1 (0.11 s against 0.03 s). Shuffle groups the bytes of the
 floats by significance, which is what zlib can compress."""
 
+CHECKSUM = {"fletcher32": True}
+"""HDF5's per-chunk Fletcher-32 checksum on every variable, coordinates
+included (they are stored in chunks for it): the library verifies a chunk
+when it reads it, so a damaged chunk fails :func:`open_dataset`'s load.
+HDF5 stores a scalar variable outside any chunk, where no filter applies;
+:data:`DIGEST_ATTRIBUTE` covers those and the global attributes."""
+
+DIGEST_ATTRIBUTE = "granpipe_sha256"
+"""Global attribute: SHA-256 of the scalar variables (most of a summary),
+which no chunk checksum covers (a flipped byte in E_t went unnoticed), and of
+the global attributes (the scene's JSON among them; HDF5 checksums the
+header that holds them as well). Checked by :func:`open_dataset` where present."""
+
+
+def _plain(value):
+    """An attribute or scalar as the same Python value before writing and after reading."""
+    if isinstance(value, np.ndarray):
+        return [_plain(v) for v in value.tolist()] if value.ndim else _plain(value.item())
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def content_digest(ds: xr.Dataset) -> str:
+    """SHA-256 of the global attributes (but the digest) and scalar variables of ds.
+
+    Not the variables' own attributes: decoding moves some of them (_FillValue,
+    a time's units) into the encoding, so they are not the same before writing
+    and after reading, and a false alarm would have a good file rebuilt."""
+    content = {
+        "attrs": {k: _plain(v) for k, v in ds.attrs.items() if k != DIGEST_ATTRIBUTE},
+        "scalars": {name: _plain(var.values) for name, var in ds.variables.items() if var.ndim == 0},
+    }
+    text = json.dumps(content, sort_keys=True, default=repr, allow_nan=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
 
 def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
     """Write atomically: a temporary file in the target folder, then a rename.
-    Every data variable is compressed (:data:`COMPRESSION`); coordinates are
-    left as they are, small and read whole."""
+    Every data variable is compressed (:data:`COMPRESSION`); every variable
+    carries chunk checksums (:data:`CHECKSUM`), and the file a digest of the
+    rest (:data:`DIGEST_ATTRIBUTE`)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     ds = ds.copy()
@@ -150,12 +194,14 @@ def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
     stamp = datetime.now(timezone.utc).isoformat(timespec="seconds")
     history = ds.attrs.get("history", "")
     ds.attrs["history"] = (history + "\n" if history else "") + f"{stamp} written by granpipe {__version__}"
+    ds.attrs[DIGEST_ATTRIBUTE] = content_digest(ds)
+    encoding = {name: {**CHECKSUM, **(COMPRESSION if name in ds.data_vars else {})}
+                for name, var in ds.variables.items() if var.ndim}
     # The name is fixed before the file exists, so an interrupt at any moment
     # after its creation lands inside the try and the file is removed.
     tmp = temporary_path(path)
     try:
-        ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4",
-                     encoding={name: dict(COMPRESSION) for name in ds.data_vars})
+        ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=encoding)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -164,11 +210,16 @@ def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
 
 
 class CorruptDatasetError(OSError):
-    """A file under results/ is truncated or not a granpipe netCDF."""
+    """A file under results/ is truncated, damaged or not a granpipe netCDF."""
 
 
 def open_dataset(path: str | Path) -> xr.Dataset:
-    """Load a granpipe netCDF fully into memory, or fail clearly if it is damaged."""
+    """Load a granpipe netCDF fully into memory, or fail clearly if it is damaged.
+
+    Loading reads every chunk, so the HDF5 library checks every chunk's
+    checksum (a header-only open checks none); the digest of attributes and
+    scalars is checked after. Files written before the checksums have none,
+    and are read as before."""
     path = Path(path)
     try:
         with xr.open_dataset(path, engine="netcdf4") as ds:
@@ -176,10 +227,44 @@ def open_dataset(path: str | Path) -> xr.Dataset:
     except FileNotFoundError:
         raise
     except Exception as err:  # netCDF4 raises OSError, RuntimeError or ValueError on damage
-        raise CorruptDatasetError(f"{path}: not a readable netCDF file ({err}); delete it to rebuild") from None
+        raise CorruptDatasetError(f"{path}: not a readable netCDF file ({err})") from None
     if "granpipe_version" not in ds.attrs:
         raise CorruptDatasetError(f"{path}: not written by granpipe (no granpipe_version attribute)")
+    recorded = ds.attrs.get(DIGEST_ATTRIBUTE)
+    if recorded is not None and recorded != content_digest(ds):
+        raise CorruptDatasetError(f"{path}: damaged: its attributes or scalar variables do not match "
+                                  f"their checksum ({DIGEST_ATTRIBUTE})")
     return ds
+
+
+BATCH_STAGES = ("runs", "summaries")
+"""Stages of the workflow whose job output is a batch folder,
+results/<stage>/<scan>/<bin>/, holding one file per point."""
+
+
+def job_output_of(path: str | Path) -> Path:
+    """What the workflow job that made ``path`` declared as its output: the
+    batch folder for a point file of a batched stage, else the file itself."""
+    path = Path(path)
+    parts = path.parts
+    if len(parts) >= 5 and parts[-5] == "results" and parts[-4] in BATCH_STAGES:
+        return path.parent
+    return path
+
+
+def open_rule_input(path: str | Path) -> xr.Dataset:
+    """:func:`open_dataset` for a workflow rule's input, itself another job's
+    output: a damaged file is removed with its job's output (so that the next
+    ``snakemake`` run rebuilds it) and the error names both."""
+    try:
+        return open_dataset(path)
+    except CorruptDatasetError as err:
+        output = job_output_of(path)
+        if output.is_dir():
+            shutil.rmtree(output, ignore_errors=True)
+        else:
+            output.unlink(missing_ok=True)
+        raise CorruptDatasetError(f"{err}; removed {output}: the next snakemake run rebuilds it") from None
 
 
 # --- analysis (granpipe.analysis) ---------------------------------------------
