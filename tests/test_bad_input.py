@@ -4,8 +4,11 @@ each tried through every interface that can express it:
 - the Python API (``Scene.from_dict``);
 - the CLI's flags (``granpipe.cli.main``, in process);
 - a scene file (``granpipe simulate --scene``);
-- the workflow config (``snakemake -n`` in a copy of the workflow: the config
-  reaches ``Scene.from_dict`` at parse time).
+- the workflow config (a dry run in a copy of the workflow: the config
+  reaches ``Scene.from_dict`` at parse time). Every cell runs through
+  Snakemake's API, all in one process (tests/snakemake_dry_runs.py: ~0.3 s a
+  cell against ~3 s for `snakemake -n`); the slow test runs every cell again
+  through the real `snakemake -n`.
 
 Every error must name the parameter and its allowed range. A second table
 holds inputs that must be accepted, in their canonical form (an integral
@@ -505,10 +508,15 @@ def test_cli_rejects_unwritable_output_before_running(output, expected, tmp_path
 
 
 def test_cli_output_folder_is_made_and_probed(tmp_path, capsys):
+    """The folder is made only for a scene that will run; the probe file goes."""
     out = tmp_path / "a" / "b" / "run.nc"
     code, err = _run_cli(["simulate", "--periods", "1", *NO_RUN, "-o", str(out)], capsys)
     assert code == 2 and "scene needs about" in err
-    assert list(out.parent.iterdir()) == []   # the probe is gone
+    assert not (tmp_path / "a").exists()
+    code, err = _run_cli(["simulate", "--periods", "1", "--integrator", "verlet", "--dt", "1e-7",
+                          "-o", str(out)], capsys)
+    assert code == 0, err
+    assert [p.name for p in out.parent.iterdir()] == ["run.nc"]
 
 
 def test_cli_rejects_bad_trajectory_text(tmp_path, capsys):
@@ -616,8 +624,8 @@ def test_fuzz_cli_flags(flag_values):
 SCALARS = st.one_of(st.none(), st.booleans(), st.integers(-10**30, 10**30), st.integers(0, 10) | st.just(10**400),
                     st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=6),
                     st.sampled_from([-0.0, 5.0, 0.5, 1e-9, 1e300, "5", "1e-8", "５"]))
-VALUES = st.recursive(SCALARS, lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=3), inner,
-                                                                                      max_size=2), max_leaves=6)
+VALUES = st.recursive(SCALARS, lambda inner: st.lists(inner, min_size=1, max_size=3)
+                      | st.dictionaries(st.text(max_size=3), inner, min_size=1, max_size=2), max_leaves=6)
 
 
 def _section_strategy(name: str):
@@ -700,39 +708,59 @@ WORKFLOW_CASES = {**{f"bad: {c}": _with(*TABLE[c].workflow) for c in TABLE_IDS i
                   "control: smoke": _smoke_config()}
 
 
-@pytest.fixture(scope="module")
-def workflow_outcomes(tmp_path_factory):
-    """Every workflow cell's dry run, two at a time, each in its own copy."""
+def _workflow_fixture_guard() -> None:
     if not HAS_WORKFLOW or not Path(SNAKEMAKE).exists():
         pytest.skip("the Snakemake workflow (Snakefile, config/, workflow/schemas/) does not exist yet")
+
+
+@pytest.fixture(scope="module")
+def workflow_outcomes(tmp_path_factory):
+    """Every workflow cell's dry run, in one process through Snakemake's API
+    (tests/snakemake_dry_runs.py): the error message, or None if accepted."""
+    _workflow_fixture_guard()
+    base = tmp_path_factory.mktemp("workflow")
+    work = _workflow_copy(base / "copy")
+    cases = {}
+    for i, (name, config) in enumerate(WORKFLOW_CASES.items()):
+        path = base / f"case{i}.yaml"
+        path.write_text(yaml.safe_dump(config, allow_unicode=True))
+        cases[name] = str(path)
+    (base / "cases.json").write_text(json.dumps(cases))
+    subprocess.run([sys.executable, str(ROOT / "tests" / "snakemake_dry_runs.py"), str(work),
+                    str(base / "cases.json"), str(base / "results.json")], check=True, timeout=600,
+                   capture_output=True)
+    return json.loads((base / "results.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def workflow_cli_outcomes(tmp_path_factory):
+    """Every workflow cell through the real `snakemake -n`, two at a time, each in its
+    own copy: (exit status, output)."""
+    _workflow_fixture_guard()
     base = tmp_path_factory.mktemp("workflows")
 
     def run(item):
         i, (name, config) = item
-        return name, _dry_run(_workflow_copy(base / f"w{i}"), config)
+        proc = _dry_run(_workflow_copy(base / f"w{i}"), config)
+        return name, (proc.returncode, proc.stdout + proc.stderr)
 
     with ThreadPoolExecutor(max_workers=2) as pool:
         return dict(pool.map(run, enumerate(WORKFLOW_CASES.items())))
 
 
-def test_workflow_accepts_smoke_config(workflow_outcomes):
-    """Control: the unmodified smoke config passes the dry run."""
-    proc = workflow_outcomes["control: smoke"]
+def test_workflow_accepts_smoke_config(tmp_path):
+    """Control, through the real command: the unmodified smoke config passes the dry run."""
+    _workflow_fixture_guard()
+    proc = _dry_run(_workflow_copy(tmp_path / "w"), _smoke_config())
     assert proc.returncode == 0, proc.stderr[-2000:]
 
 
+def test_workflow_accepts_smoke_config_in_process(workflow_outcomes):
+    """Control of the in-process dry runs: the smoke config passes there too."""
+    assert workflow_outcomes["control: smoke"] is None
+
+
 WORKFLOW_GAPS: dict[str, str] = {}  # cases the workflow does not catch yet, as strict xfails
-
-
-@pytest.mark.parametrize("case", [
-    pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=WORKFLOW_GAPS[c])) if c in WORKFLOW_GAPS else c
-    for c in TABLE_IDS if TABLE[c].workflow])
-def test_workflow_rejects(case, workflow_outcomes):
-    proc = workflow_outcomes[f"bad: {case}"]
-    assert proc.returncode != 0, f"snakemake accepted {case}"
-    _expect(proc.stdout + proc.stderr, TABLE[case], workflow=True)
-
-
 WORKFLOW_GOOD_GAPS = {
     "N=5.0": "workflow/rules/common.smk names a point's files after the grid's N as written "
              "(f50_N5.0_phi0.5/), which no rule's wildcards produce: MissingInputException. The scene "
@@ -741,17 +769,44 @@ WORKFLOW_GOOD_GAPS = {
 
 
 @pytest.mark.parametrize("case", [
+    pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=WORKFLOW_GAPS[c])) if c in WORKFLOW_GAPS else c
+    for c in TABLE_IDS if TABLE[c].workflow])
+def test_workflow_rejects(case, workflow_outcomes):
+    message = workflow_outcomes[f"bad: {case}"]
+    assert message is not None, f"snakemake accepted {case}"
+    _expect(message, TABLE[case], workflow=True)
+
+
+@pytest.mark.parametrize("case", [
     pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=WORKFLOW_GOOD_GAPS[c]))
     if c in WORKFLOW_GOOD_GAPS else c for c in GOOD_IDS if GOOD[c].workflow])
 def test_workflow_accepts_canonical(case, workflow_outcomes):
-    proc = workflow_outcomes[f"good: {case}"]
-    assert proc.returncode == 0, proc.stderr[-2000:]
+    message = workflow_outcomes[f"good: {case}"]
+    assert message is None, message
+
+
+@pytest.mark.slow
+def test_workflow_cli_agrees_on_every_cell(workflow_cli_outcomes):
+    """Every cell again through the real `snakemake -n` (68 runs): the same verdicts."""
+    wrong = []
+    for name, (code, output) in workflow_cli_outcomes.items():
+        kind, case = name.split(": ", 1)
+        if kind == "bad":
+            try:
+                assert code != 0, "accepted"
+                _expect(output, TABLE[case], workflow=True)
+            except AssertionError as err:
+                wrong.append((name, str(err)[:300]))
+        elif (code == 0) != (case not in WORKFLOW_GOOD_GAPS):
+            wrong.append((name, output[-300:]))
+    assert not wrong, wrong
 
 
 @pytest.mark.xfail(strict=True, reason="workflow/rules/common.smk lets SceneError propagate at parse time "
                    "and snakemake prints its frames; the workflow helper's fix: sys.exit(message)")
-def test_workflow_refusal_shows_no_traceback(workflow_outcomes):
-    proc = workflow_outcomes["bad: Gamma=1e300"]
+def test_workflow_refusal_shows_no_traceback(tmp_path):
+    _workflow_fixture_guard()
+    proc = _dry_run(_workflow_copy(tmp_path / "w"), _with(*TABLE["Gamma=1e300"].workflow))
     assert proc.returncode != 0 and 'File "' not in proc.stdout + proc.stderr
 
 

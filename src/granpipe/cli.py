@@ -121,8 +121,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from granpipe.simulate import simulate
 
     scene = _load_scene(args)
-    output = _check_output(args.output)
     check_memory(scene, _memory_limit(args))
+    output = _check_output(args.output)   # last: it makes the folder, for a run that will go ahead
     ds = simulate(scene, progress=args.progress)
     write_netcdf(ds, output)
     print(f"wrote {output}: {scene.grains.N} grains, {scene.integration.periods} periods, "
