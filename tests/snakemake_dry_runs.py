@@ -29,7 +29,7 @@ def dry_run(workdir: Path, configfile: Path) -> str | None:
                                     config_settings=ConfigSettings(configfiles=[configfile]),
                                     snakefile=workdir / "Snakefile", workdir=workdir)
             workflow.dag(DAGSettings()).execute_workflow(executor="dryrun")
-    except Exception as err:   # what `snakemake -n` would report, and exit non-zero for
+    except (Exception, SystemExit) as err:   # what `snakemake -n` would report, and exit non-zero for
         return f"{type(err).__name__}: {err}"
     return None
 

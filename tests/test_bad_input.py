@@ -88,7 +88,7 @@ TABLE: dict[str, Bad] = {
     "Gamma<0": Bad({"drive": {"Gamma": -1.0}}, ("--gamma", "-1"), "drive.Gamma", "[0, 1e+06]",
                    (GRID + ("Gamma",), [-1.0])),
     "Gamma nan": Bad({"drive": {"Gamma": math.nan}}, ("--gamma", "nan"), "drive.Gamma", "[0, 1e+06]",
-                     (GRID + ("Gamma",), [math.nan])),
+                     (GRID + ("Gamma",), [math.nan]), ("grid.Gamma", "not a finite number")),
     "f<0": Bad({"drive": {"frequency_Hz": -50.0}}, ("--f", "-50"), "drive.frequency_Hz", "[0.001, 1e+06]",
                (GRID + ("f",), [-50.0])),
     "f=0": Bad({"drive": {"frequency_Hz": 0.0}}, ("--f", "0"), "drive.frequency_Hz", "[0.001, 1e+06]",
@@ -153,7 +153,7 @@ TABLE: dict[str, Bad] = {
     "Gamma=10^400": Bad({"drive": {"Gamma": 10**400}}, ("--gamma", "1" + "0" * 400), "drive.Gamma",
                         "[0, 1e+06]", (GRID + ("Gamma",), [10**400])),
     "Gamma=inf": Bad({"drive": {"Gamma": math.inf}}, ("--gamma", "inf"), "drive.Gamma", "[0, 1e+06]",
-                     (GRID + ("Gamma",), [math.inf])),
+                     (GRID + ("Gamma",), [math.inf]), ("grid.Gamma", "not a finite number")),
     "Gamma=1e400 (text inf)": Bad(None, ("--gamma", "1e400"), "drive.Gamma", "[0, 1e+06]"),
     "amplitude from Gamma too large": Bad({"drive": {"Gamma": 1.0e6, "frequency_Hz": 1.0e-3}},
                                           ("--gamma", "1e6", "--f", "1e-3"), "drive.Gamma",
@@ -507,8 +507,8 @@ def test_cli_rejects_unwritable_output_before_running(output, expected, tmp_path
     assert "wrote" not in capsys.readouterr().out
 
 
-def test_cli_output_folder_is_made_and_probed(tmp_path, capsys):
-    """The folder is made only for a scene that will run; the probe file goes."""
+def test_cli_output_folder_is_made_for_a_run_only(tmp_path, capsys):
+    """The folder is made only for a scene that will run, and holds only the output."""
     out = tmp_path / "a" / "b" / "run.nc"
     code, err = _run_cli(["simulate", "--periods", "1", *NO_RUN, "-o", str(out)], capsys)
     assert code == 2 and "scene needs about" in err
@@ -760,12 +760,12 @@ def test_workflow_accepts_smoke_config_in_process(workflow_outcomes):
     assert workflow_outcomes["control: smoke"] is None
 
 
-WORKFLOW_GAPS: dict[str, str] = {}  # cases the workflow does not catch yet, as strict xfails
-WORKFLOW_GOOD_GAPS = {
-    "N=5.0": "workflow/rules/common.smk names a point's files after the grid's N as written "
-             "(f50_N5.0_phi0.5/), which no rule's wildcards produce: MissingInputException. The scene "
-             "holds N = 5; the workflow helper's fix: name points after the canonical scene",
+# cases the workflow does not refuse cleanly yet, as strict xfails
+WORKFLOW_GAPS: dict[str, str] = {
+    "Gamma=10^400": "granpipe/workflow/config.py axis_values calls math.isfinite on an int of 400 digits: "
+                    "OverflowError, and snakemake prints its traceback",
 }
+WORKFLOW_GOOD_GAPS: dict[str, str] = {}
 
 
 @pytest.mark.parametrize("case", [
@@ -774,6 +774,8 @@ WORKFLOW_GOOD_GAPS = {
 def test_workflow_rejects(case, workflow_outcomes):
     message = workflow_outcomes[f"bad: {case}"]
     assert message is not None, f"snakemake accepted {case}"
+    # an exit with a message: snakemake prints it alone (any other exception comes with its frames)
+    assert message.startswith("SystemExit: "), message
     _expect(message, TABLE[case], workflow=True)
 
 
@@ -791,9 +793,12 @@ def test_workflow_cli_agrees_on_every_cell(workflow_cli_outcomes):
     wrong = []
     for name, (code, output) in workflow_cli_outcomes.items():
         kind, case = name.split(": ", 1)
+        if case in WORKFLOW_GAPS:   # strict xfails of test_workflow_rejects
+            continue
         if kind == "bad":
             try:
                 assert code != 0, "accepted"
+                assert 'File "' not in output, "a traceback"
                 _expect(output, TABLE[case], workflow=True)
             except AssertionError as err:
                 wrong.append((name, str(err)[:300]))
@@ -802,12 +807,12 @@ def test_workflow_cli_agrees_on_every_cell(workflow_cli_outcomes):
     assert not wrong, wrong
 
 
-@pytest.mark.xfail(strict=True, reason="workflow/rules/common.smk lets SceneError propagate at parse time "
-                   "and snakemake prints its frames; the workflow helper's fix: sys.exit(message)")
 def test_workflow_refusal_shows_no_traceback(tmp_path):
+    """Through the real command: one line naming the key, none of snakemake's frames."""
     _workflow_fixture_guard()
     proc = _dry_run(_workflow_copy(tmp_path / "w"), _with(*TABLE["Gamma=1e300"].workflow))
     assert proc.returncode != 0 and 'File "' not in proc.stdout + proc.stderr
+    _expect(proc.stdout + proc.stderr, TABLE["Gamma=1e300"], workflow=True)
 
 
 def test_workflow_rejects_unknown_top_level_key(tmp_path):

@@ -323,7 +323,7 @@ def test_workflow_rebuilds_a_run_whose_data_is_damaged(tmp_path):
     _flip(run, offset + 3, run)
     planned = work.snakemake("--dry-run", target)
     assert "Nothing to be done" in planned.stdout + planned.stderr   # its header is sound
-    failed = work.snakemake("--forcerun", "summarize", target, check=False)
+    failed = work.snakemake(target, "--forcerun", "summarize", check=False)   # --forcerun takes a list
     assert failed.returncode != 0
     log = (work.root / "results" / "logs" / "summarize" / "f50_N5_phi0.5" / "b020.log").read_text()
     assert f"{runs / 'G20.nc'}: not a readable netCDF" in log and f"removed {runs}" in log, log
