@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from granpipe import resources
+from granpipe import physics
 from granpipe.kernels import layout as L
 from granpipe.resources import (ResourceError, available_bytes, cgroup_headroom_bytes, check_memory,
                                 dataset_parts, estimate_memory, kernel_parts, memory_limit_bytes)
@@ -51,7 +52,7 @@ SCENES = {
 @pytest.mark.parametrize("case", list(SCENES))
 def test_kernel_estimate_is_what_allocate_allocates(case):
     scene = Scene.from_dict(SCENES[case])
-    allocated = sum(a.nbytes for a in _arrays(allocate(scene)))
+    allocated = sum(a.nbytes for a in _arrays(allocate(scene, physics.derive(scene))))
     assert sum(kernel_parts(scene).values()) == allocated
 
 

@@ -84,8 +84,8 @@ def kernel_parts(scene: Scene) -> dict[str, int]:
     (tests/test_resources.py holds the two together)."""
     n, periods = scene.grains.N, scene.integration.periods
     episodes, impacts = _capacities(scene)
-    state = (L.NPARAM + 3 * n + (n + 1) * L.NCS + L.NKS + 2 * L.NPS
-             + 2 * len(scene.observables.trajectory_windows) + L.NCN + L.NFT)
+    state = (L.NPARAM + 3 * n + (n + 1) * L.NCS + L.NKS + 2 * L.NPS + L.NSC
+             + 2 * len(scene.observables.trajectory_windows) + L.NRC + L.NFT)
     return {
         "grain and contact state": state * FLOAT,
         "per-period records": periods * L.NPA * FLOAT,
