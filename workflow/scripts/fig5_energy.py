@@ -1,11 +1,11 @@
 """Render Fig. 5 (chain energy of each state versus Gamma) from the state table and the paper sweep."""
 
-from granpipe.datasets import open_dataset
+from granpipe.datasets import open_rule_input
 from granpipe.figures import fig5_energy, save
 from granpipe.joblog import log_to
 
 log_to(snakemake.log[0])
 
-fig = fig5_energy.plot(open_dataset(snakemake.input.states), open_dataset(snakemake.input.sweep),
+fig = fig5_energy.plot(open_rule_input(snakemake.input.states), open_rule_input(snakemake.input.sweep),
                        **snakemake.params.options)
 save(fig, snakemake.output.pdf, snakemake.output.png)
