@@ -151,7 +151,7 @@ TABLE: dict[str, Bad] = {
     "Gamma=1e300": Bad({"drive": {"Gamma": 1.0e300}}, ("--gamma", "1e300"), "drive.Gamma", "[0, 1e+06]",
                        (GRID + ("Gamma",), [1.0e300])),
     "Gamma=10^400": Bad({"drive": {"Gamma": 10**400}}, ("--gamma", "1" + "0" * 400), "drive.Gamma",
-                        "[0, 1e+06]", (GRID + ("Gamma",), [10**400])),
+                        "[0, 1e+06]", (GRID + ("Gamma",), [10**400]), ("grid.Gamma", "not a finite number")),
     "Gamma=inf": Bad({"drive": {"Gamma": math.inf}}, ("--gamma", "inf"), "drive.Gamma", "[0, 1e+06]",
                      (GRID + ("Gamma",), [math.inf]), ("grid.Gamma", "not a finite number")),
     "Gamma=1e400 (text inf)": Bad(None, ("--gamma", "1e400"), "drive.Gamma", "[0, 1e+06]"),
@@ -761,10 +761,7 @@ def test_workflow_accepts_smoke_config_in_process(workflow_outcomes):
 
 
 # cases the workflow does not refuse cleanly yet, as strict xfails
-WORKFLOW_GAPS: dict[str, str] = {
-    "Gamma=10^400": "granpipe/workflow/config.py axis_values calls math.isfinite on an int of 400 digits: "
-                    "OverflowError, and snakemake prints its traceback",
-}
+WORKFLOW_GAPS: dict[str, str] = {}
 WORKFLOW_GOOD_GAPS: dict[str, str] = {}
 
 

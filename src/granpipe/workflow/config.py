@@ -58,13 +58,22 @@ def points_per_study_limit(config: Mapping[str, Any]) -> int:
     return int((config.get("limits") or {}).get("points_per_study", POINTS_PER_STUDY_LIMIT))
 
 
+def is_finite_number(value: float) -> bool:
+    """math.isfinite for any number: an int too large for a float (10**400,
+    which YAML reads exactly) is not finite here rather than an OverflowError."""
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
 def range_count(item: Mapping[str, float], where: str) -> int:
     """How many values ``{from, to, step}`` holds (both ends included),
     computed without listing them; refuses a range that is not one."""
     start, stop, step = item["from"], item["to"], item["step"]
+    if not all(is_finite_number(v) for v in (start, stop, step)):
+        raise ConfigError(f"{where}: from, to and step of a range must be finite numbers")
     text = f"{where} = {{from: {start:g}, to: {stop:g}, step: {step:g}}}"
-    if not all(math.isfinite(v) for v in (start, stop, step)):
-        raise ConfigError(f"{text}: from, to and step must be finite numbers")
     if step <= 0:
         raise ConfigError(f"{text}: step must be > 0")
     if stop < start:
@@ -93,8 +102,9 @@ def axis_values(items: Sequence, where: str, limit: int) -> list[float]:
         if isinstance(item, Mapping):
             values.update(round(item["from"] + i * item["step"], VALUE_DECIMALS)
                           for i in range(range_count(item, where)))
-        elif not math.isfinite(item):
-            raise ConfigError(f"{where}: {item} is not a finite number")
+        elif not is_finite_number(item):
+            shown = f"{str(item)[:12]}..." if isinstance(item, int) else item  # an int of 400 digits
+            raise ConfigError(f"{where}: {shown} is not a finite number")
         else:
             values.add(round(item, VALUE_DECIMALS))
     return sorted(values)
