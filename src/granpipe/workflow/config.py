@@ -67,13 +67,18 @@ def is_finite_number(value: float) -> bool:
         return False
 
 
+def shown(value: float) -> str:
+    """A config number as an error message shows it (an int of 400 digits cut short)."""
+    return f"{value:g}" if is_finite_number(value) or not isinstance(value, int) else f"{str(value)[:12]}..."
+
+
 def range_count(item: Mapping[str, float], where: str) -> int:
     """How many values ``{from, to, step}`` holds (both ends included),
     computed without listing them; refuses a range that is not one."""
     start, stop, step = item["from"], item["to"], item["step"]
+    text = f"{where} = {{from: {shown(start)}, to: {shown(stop)}, step: {shown(step)}}}"
     if not all(is_finite_number(v) for v in (start, stop, step)):
-        raise ConfigError(f"{where}: from, to and step of a range must be finite numbers")
-    text = f"{where} = {{from: {start:g}, to: {stop:g}, step: {step:g}}}"
+        raise ConfigError(f"{text}: from, to and step must be finite numbers")
     if step <= 0:
         raise ConfigError(f"{text}: step must be > 0")
     if stop < start:
@@ -103,8 +108,7 @@ def axis_values(items: Sequence, where: str, limit: int) -> list[float]:
             values.update(round(item["from"] + i * item["step"], VALUE_DECIMALS)
                           for i in range(range_count(item, where)))
         elif not is_finite_number(item):
-            shown = f"{str(item)[:12]}..." if isinstance(item, int) else item  # an int of 400 digits
-            raise ConfigError(f"{where}: {shown} is not a finite number")
+            raise ConfigError(f"{where}: {shown(item)} is not a finite number")
         else:
             values.add(round(item, VALUE_DECIMALS))
     return sorted(values)
