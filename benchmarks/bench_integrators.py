@@ -5,7 +5,10 @@ the event integrator. The Verlet reference (dt = 1e-8 s) runs fewer periods
 (``--reference-periods``, default 50) and its time is scaled to 1000 periods:
 its cost per period is the same in every state, 10^6 steps of equal work.
 Both are compiled by a short warm-up run first, so only integration is timed,
-and each runs ``--repeats`` times (default 3): the fastest run counts.
+and each runs ``--repeats`` times (default 3): the fastest run counts. Times
+are this process's CPU time, not wall time: on a shared machine the wall
+clock also counts the other processes' turns (measured: the same run 0.3 to
+0.7 s by wall clock under load, within 2 % by CPU time).
 
 Prints the time per 1000 periods of each, the event integrator's time per
 contact episode, and as the last line ``speedup: <ratio>``.
@@ -16,6 +19,7 @@ contact episode, and as the last line ``speedup: <ratio>``.
 from __future__ import annotations
 
 import argparse
+import time
 
 from granpipe.kernels import layout as L
 from granpipe.scene import Scene
@@ -23,14 +27,14 @@ from granpipe.simulate import run_kernel
 
 
 def timed(scene: Scene, repeats: int) -> tuple[float, int, int]:
-    """Wall time [s] (the fastest of ``repeats`` runs: on a shared machine the
-    others carry other processes' load), contact episodes and numerical steps
-    of a run, after a compiling warm-up."""
+    """CPU time [s] (the fastest of ``repeats`` runs), contact episodes and
+    numerical steps of a run, after a compiling warm-up."""
     run_kernel(scene.replace(integration={"periods": 2, "duration_s": None}), progress=False)
     times = []
     for _ in range(repeats):
-        run, wall_s = run_kernel(scene, progress=False)
-        times.append(wall_s)
+        start = time.process_time()
+        run, _ = run_kernel(scene, progress=False)
+        times.append(time.process_time() - start)
     return min(times), int(run.recordings.counts[L.RC_EPISODES]), int(run.state.counters[L.SC_STEP])
 
 

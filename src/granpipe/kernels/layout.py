@@ -22,15 +22,18 @@ from collections import namedtuple
 KernelState = namedtuple("KernelState", ["x", "v", "a", "contacts", "detectors", "scalars", "counters"])
 """Everything an integrator carries from one period to the next; a run that
 continues from it at a period boundary is bit-identical to one that never
-stopped (nothing else survives a period boundary: see the kernels' notes).
+stopped (nothing else survives a period boundary: see the kernels' notes and
+tests/test_kernel_state.py). The state's time is scalars[KS_TIME] (event) or
+counters[SC_STEP] dt (verlet).
 
 ==========  ===============  =================================================
 x, v, a     float64[N]       positions [m], velocities [m/s], accelerations
-                             [m/s^2] at time scalars[KS_TIME]
+                             [m/s^2]
 contacts    float64[C, NCS]  phase and episode so far of each contact
 detectors   float64[W, NPS]  the wall-force peak detectors
 scalars     float64[NKS]     time, next sample time, the trapezoids' last values
-counters    int64[NSC]       steps, events, current trajectory window
+counters    int64[NSC]       steps, events, current trajectory window (an
+                             index into Recordings.windows)
 ==========  ===============  =================================================
 """
 
@@ -49,7 +52,8 @@ fault       float64[NFT]     time and value of a fault
 ==========  ===============  =================================================
 """
 
-# flags: int, one bit each; an effect or recording that is off costs nothing
+# flags: int, one bit each, bit i for field i of kernels.chain.Flags (simulate.flag_bits);
+# an effect or recording that is off costs nothing
 F_DISSIPATION = 1
 F_WALL_MOTION = 2
 F_GRAVITY = 4
