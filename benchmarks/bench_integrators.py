@@ -7,8 +7,10 @@ its cost per period is the same in every state, 10^6 steps of equal work.
 Both are compiled by a short warm-up run first, so only integration is timed,
 and each runs ``--repeats`` times (default 3): the fastest run counts. Times
 are this process's CPU time, not wall time: on a shared machine the wall
-clock also counts the other processes' turns (measured: the same run 0.3 to
-0.7 s by wall clock under load, within 2 % by CPU time).
+clock also counts the other processes' turns (measured on 2 loaded cores: the
+same event run 0.28 to 0.74 s by wall clock). CPU time still slows where
+other processes share the core's caches, so compare two versions by runs
+interleaved on one machine.
 
 Prints the time per 1000 periods of each, the event integrator's time per
 contact episode, and as the last line ``speedup: <ratio>``.

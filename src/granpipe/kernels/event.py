@@ -137,7 +137,7 @@ def run_event(flags, params, state, recordings, period_from, period_to):
 
     The flags are a runtime argument here, not ``literally`` as in the
     reference kernel: numba resolves a literal dispatch in Python on every call
-    (about 10 ms), which would dominate a whole 1000-period event run in 100
+    (about 15 ms), which would dominate a whole 1000-period event run in 100
     chunks, while the untaken branches cost under a few per cent of a step.
     """
     fl = read_flags(flags)
@@ -220,48 +220,18 @@ def _event_periods(fl, k, e, state, recordings, w, pairs, period_from, period_to
                 x_sum = rec.position_sum(x)
         while t < t_period_end:
             recording = t >= k.record_from
-            horizon = t_period_end
-            if fl.trajectory and state.scalars[KS_NEXT_SAMPLE] < horizon:
-                # samples wait for the recording to start, as in the reference kernel
-                horizon = max(state.scalars[KS_NEXT_SAMPLE], k.record_from, t)
-            cf_horizon = horizon
-            for c in range(1, n):
-                if pairs.end[c] < horizon:
-                    horizon = pairs.end[c]
-            event_c = -1
-            event_kind = EV_NONE
-            event_target = PHASE_OPEN
+            horizon, cf_horizon = _horizons(fl, k, state, pairs, t, t_period_end)
             if _all_open(cs):
                 # ---- free flight to the next contact, exactly ----
                 t_new, event_c = next_contact(k, fl.wall_motion, x, v, pairs.grain, t, horizon)
-                if event_c >= 0:
-                    event_kind = EV_START
+                event_kind = EV_START if event_c >= 0 else EV_NONE
+                event_target = PHASE_OPEN
                 fly(k, fl.energy, x, v, w.k1, pairs.grain, t_new - t, per, p)
                 w_off, w_vel, w_acc = wall_offset(t_new, k.amplitude, k.omega, fl.wall_motion)
             else:
-                # ---- one step of every grain outside closed-form pairs, retaken to its first event ----
-                h, any_band = _step_size(k, e, w, cs, x, v, w_off, w_vel, w_acc)
-                t_new = t + h if t + h < horizon else horizon
-                h = t_new - t
-                for i in range(n):
-                    w.x0[i] = x[i]
-                    w.v_start[i] = v[i]
-                for attempt in range(2):
-                    if any_band:
-                        off1, vw1, aw1 = _rk4_step(k, fl.wall_motion, w, cs, pairs.grain, t, h, t_new)
-                    else:
-                        off1, vw1, aw1 = _rkn4_step(k, fl.wall_motion, w, cs, pairs.grain, t, h, t_new)
-                    state.counters[SC_STEP] += 1
-                    best, best_c, best_kind, best_target = _locate(fl, k, e, w, cs, pairs.grain, h, off1,
-                                                                   vw1, attempt == 0)
-                    if best <= 1.0 and attempt == 0:
-                        event_c = best_c
-                        event_kind = best_kind
-                        event_target = best_target
-                        t_new = t + best * h
-                        h = t_new - t
-                        continue
-                    break
+                # ---- a step of every grain outside closed-form pairs, retaken to its first event ----
+                t_new, h, event_c, event_kind, event_target, off1, vw1, aw1 = _step_to_first_event(
+                    fl, k, e, state, w, pairs.grain, t, horizon, w_off, w_vel, w_acc)
                 # energy integrals and recorders with the phases of the step
                 _accelerations(w.x1, w.v1, off1, vw1, cs, w.force_end, w.acc_end, k)
                 if not _within_overlap_limit(k, cs, w.d1, t_new, recordings):
@@ -270,15 +240,8 @@ def _event_periods(fl, k, e, state, recordings, w, pairs, period_from, period_to
                 if fl.energy:
                     _step_energy(k, e, w, cs, pairs.grain, h, w_vel, w_acc, vw1, aw1, per, p)
                 _follow_step(fl, k, state, recordings, w, t_new, recording)
-                for i in range(n):
-                    x[i] = w.x1[i]
-                    v[i] = w.v1[i]
-                    w.k1[i] = w.acc_end[i]
-                for c in range(n + 1):
-                    w.force[c] = w.force_end[c]
-                w_off = off1
-                w_vel = vw1
-                w_acc = aw1
+                _take_step(state, w)
+                w_off, w_vel, w_acc = off1, vw1, aw1
             t = t_new
             if event_kind != EV_NONE:
                 state.counters[SC_EVENTS] += 1
@@ -304,6 +267,66 @@ def _event_periods(fl, k, e, state, recordings, w, pairs, period_from, period_to
     for i in range(n):
         state.a[i] = w.k1[i]
     return OK
+
+
+@njit(cache=True, inline="always")
+def _horizons(fl, k, state, pairs, t, t_period_end):
+    """(how far the next move may go, how far a closed-form pair starting now may
+    last) [s]: the period's end or the next trajectory sample, and any open pair's end."""
+    horizon = t_period_end
+    if fl.trajectory and state.scalars[KS_NEXT_SAMPLE] < horizon:
+        # samples wait for the recording to start, as in the reference kernel
+        horizon = max(state.scalars[KS_NEXT_SAMPLE], k.record_from, t)
+    cf_horizon = horizon
+    for c in range(1, state.x.shape[0]):
+        if pairs.end[c] < horizon:
+            horizon = pairs.end[c]
+    return horizon, cf_horizon
+
+
+@njit(cache=True, inline="always")
+def _step_to_first_event(fl, k, e, state, w, cf_grain, t, horizon, off, vw, aw):
+    """One RKN4 (RK4 in the ramp's band) step from t towards the horizon, retaken to
+    the first event inside it: (t_new, h, contact, event, next phase, the walls at
+    t_new), the step's end in w (x1, v1, d1, r1)."""
+    x, v, cs = state.x, state.v, state.contacts
+    h, any_band = _step_size(k, e, w, cs, x, v, off, vw, aw)
+    t_new = t + h if t + h < horizon else horizon
+    h = t_new - t
+    for i in range(x.shape[0]):
+        w.x0[i] = x[i]
+        w.v_start[i] = v[i]
+    event_c = -1
+    event_kind = EV_NONE
+    event_target = PHASE_OPEN
+    for attempt in range(2):
+        if any_band:
+            off1, vw1, aw1 = _rk4_step(k, fl.wall_motion, w, cs, cf_grain, t, h, t_new)
+        else:
+            off1, vw1, aw1 = _rkn4_step(k, fl.wall_motion, w, cs, cf_grain, t, h, t_new)
+        state.counters[SC_STEP] += 1
+        best, best_c, best_kind, best_target = _locate(fl, k, e, w, cs, cf_grain, h, off1, vw1,
+                                                       attempt == 0)
+        if best <= 1.0 and attempt == 0:
+            event_c = best_c
+            event_kind = best_kind
+            event_target = best_target
+            t_new = t + best * h
+            h = t_new - t
+            continue
+        break
+    return t_new, h, event_c, event_kind, event_target, off1, vw1, aw1
+
+
+@njit(cache=True, inline="always")
+def _take_step(state, w):
+    """The step's end becomes the state: positions, velocities, accelerations, forces."""
+    for i in range(state.x.shape[0]):
+        state.x[i] = w.x1[i]
+        state.v[i] = w.v1[i]
+        w.k1[i] = w.acc_end[i]
+    for c in range(w.force.shape[0]):
+        w.force[c] = w.force_end[c]
 
 
 @njit(cache=True, **NO_REFCOUNT)
