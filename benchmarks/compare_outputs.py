@@ -20,7 +20,12 @@ against the same commit reruns only this checkout.
     python benchmarks/compare_outputs.py --save FILE     # this checkout's outputs only
 
 Prints one line per difference and, last, ``differences: <count>``; exits 1
-if there are any.
+if there are any. ``--added NAME`` (repeatable; ``final_*`` matches a prefix)
+declares a variable or coordinate that this checkout adds on purpose: it is
+listed as added, not counted as a difference; every other output must still
+match byte for byte.
+
+    python benchmarks/compare_outputs.py --against f32daf4 --added 'final_*' --added contact
 """
 
 from __future__ import annotations
@@ -146,14 +151,22 @@ def run_all(names: list[str] | None) -> dict[str, np.ndarray]:
     return out
 
 
-def differences(ref: dict[str, np.ndarray], new: dict[str, np.ndarray]) -> list[str]:
-    found = []
+def _declared(key: str, added: list[str]) -> bool:
+    """Is ``scene|var|name`` an output declared as added (a name, or a prefix ending in *)?"""
+    _, kind, name = key.split("|", 2)
+    return kind == "var" and any(name == a or (a.endswith("*") and name.startswith(a[:-1])) for a in added)
+
+
+def differences(ref: dict[str, np.ndarray], new: dict[str, np.ndarray],
+                added: list[str] | None = None) -> tuple[list[str], list[str]]:
+    """(differences, declared additions found)."""
+    found, extra = [], []
     for key in sorted(set(ref) | set(new)):
         if key not in new:
             found.append(f"{key}: only in the other commit")
             continue
         if key not in ref:
-            found.append(f"{key}: only in this checkout")
+            (extra if _declared(key, added or []) else found).append(f"{key}: only in this checkout")
             continue
         a, b = ref[key], new[key]
         if a.dtype.kind == "U" and key.endswith("|attrs|"):
@@ -171,7 +184,7 @@ def differences(ref: dict[str, np.ndarray], new: dict[str, np.ndarray]) -> list[
                 found.append(f"{key}: values differ (largest difference {worst:.3g})")
             else:
                 found.append(f"{key}: values differ")
-    return found
+    return found, extra
 
 
 def _save(path: Path, names: list[str] | None) -> None:
@@ -217,6 +230,8 @@ def main() -> int:
     parser.add_argument("--against", default="main", help="commit to compare with (default: main)")
     parser.add_argument("--save", type=Path, help="only write this checkout's outputs to FILE (.npz)")
     parser.add_argument("--only", action="append", help="run only this scene (repeatable)")
+    parser.add_argument("--added", action="append", default=[],
+                        help="a variable this checkout adds on purpose (repeatable; 'final_*' matches a prefix)")
     parser.add_argument("--expect-src", help=argparse.SUPPRESS)
     parser.add_argument("--list", action="store_true", help="list the scenes and exit")
     args = parser.parse_args()
@@ -236,9 +251,12 @@ def main() -> int:
     ref = reference(args.against, args.only)
     ref_s = time.perf_counter() - start
     new = run_all(args.only)
-    found = differences(ref, new)
+    found, extra = differences(ref, new, args.added)
     for line in found:
         print(line)
+    if extra:
+        names = sorted({key.split("|")[2].split(":")[0] for key in extra})
+        print(f"added as declared: {len(extra)} arrays ({', '.join(names)})")
     n_scenes = len({key.split("|")[0] for key in new})
     print(f"compared {n_scenes} scenes, {len(new)} arrays against {args.against} "
           f"(reference {ref_s:.0f} s, this checkout {time.perf_counter() - start - ref_s:.0f} s)")

@@ -2,6 +2,7 @@
 
     granpipe simulate --n 5 --phi 0.5 --f 50 --gamma 20 --periods 1000 -o run.nc
     granpipe simulate --scene scene.yaml --integrator verlet --dt 1e-8 -o run.nc
+    granpipe simulate --continue-from run.nc --periods 400 --gamma 22 -o next.nc
     granpipe collide --partner wall --speed 1.0 --wall-speed 0.3 --json
     granpipe summarize run.nc --json
     granpipe animate run.nc -o chain.mp4 --window 995:1000 --fps 30
@@ -62,14 +63,34 @@ def _scalar(text: str) -> int | float | str:
     return text
 
 
+def _continued_scene(parent):
+    """The scene of the run continued from, recording from its own start: no
+    transient and no trajectory window unless the options ask for them."""
+    from granpipe.restart import parent_scene
+
+    return parent_scene(parent).replace(integration={"transient_periods": 0},
+                                        observables={"trajectory_windows": []})
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from granpipe.datasets import write_netcdf
+    from granpipe.datasets import CorruptDatasetError, open_dataset, write_netcdf
     from granpipe.scene import Scene
     from granpipe.simulate import simulate
 
-    scene = Scene.from_yaml(args.scene) if args.scene else Scene()
+    parent = None
+    if args.continue_from is not None:
+        try:
+            parent = open_dataset(args.continue_from)
+        except FileNotFoundError:
+            return _refuse(f"--continue-from {args.continue_from!r}: no such file")
+        except CorruptDatasetError as err:
+            return _refuse(f"--continue-from: {err}")
+    if args.scene:
+        scene = Scene.from_yaml(args.scene)
+    else:
+        scene = Scene() if parent is None else _continued_scene(parent)
     scene = scene.replace(**_overrides(args))
-    ds = simulate(scene, progress=args.progress)
+    ds = simulate(scene, progress=args.progress, continue_from=parent)
     write_netcdf(ds, args.output)
     print(f"wrote {args.output}: {scene.grains.N} grains, {scene.integration.periods} periods, "
           f"{ds.attrs['wall_clock_s']:.2f} s ({scene.integration.integrator})")
@@ -175,6 +196,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     sim = sub.add_parser("simulate", help="simulate one scene and write a netCDF file")
     sim.add_argument("--scene", help="scene YAML file (command-line options override it)")
+    sim.add_argument("--continue-from", metavar="RUN.nc",
+                     help="continue this run from its final state; the scene is its own (with no transient and "
+                          "no trajectory unless given), the options override what a continued run may change "
+                          "(the drive's Gamma, --periods, --transient, --trajectory, --contact-steps, --eta-sep); "
+                          "periods count from the continued run's start")
     sim.add_argument("--n", type=_scalar, help="number of grains N")
     sim.add_argument("--phi", type=_scalar, help="filling fraction phi = N d / L, in (0, 1)")
     sim.add_argument("--f", type=_scalar, help="drive frequency [Hz]")

@@ -94,6 +94,52 @@ register("v", ("time", "grain"), "m s-1", "grain velocity")
 register("wall_position", ("time", "wall"), "m", "wall surface position")
 register("wall_force", ("time", "wall"), "N", "force between each wall and its neighbouring grain")
 
+# --- a run's final state; a continued run's start (granpipe.restart) ------------
+register("contact", ("contact",), "1", "contact index",
+         "0: left wall with grain 0; i = 1..N-1: grains i-1 and i; N: grain N-1 with the right wall")
+RUN_STATE_VARIABLES = (
+    ("x", ("grain",), "m", "grain centre position"),
+    ("v", ("grain",), "m s-1", "grain velocity"),
+    ("a", ("grain",), "m s-2", "grain acceleration",
+     "contact forces over the grain mass, plus gravity, as the integrator last evaluated them"),
+    ("contact_phase", ("contact",), "1", "contact phase",
+     "0 open, 1 compression, 2 separation, 3 inside the ramp's band (event integrator)"),
+    ("contact_start", ("contact",), "s", "start of the contact's current episode"),
+    ("contact_entry_speed", ("contact",), "m s-1", "overlap rate at the start of the current episode"),
+    ("contact_peak_force", ("contact",), "N", "largest force of the current episode so far"),
+    ("contact_peak_time", ("contact",), "s", "time of the current episode's largest force"),
+    ("contact_max_overlap", ("contact",), "m", "largest overlap of the current episode so far"),
+    ("detector_tracking", ("wall",), "1", "wall-force peak detector following a rising force (1) or not (0)"),
+    ("detector_candidate_force", ("wall",), "N", "force of the peak detector's candidate peak"),
+    ("detector_candidate_time", ("wall",), "s", "time of the peak detector's candidate peak"),
+    ("detector_valley_force", ("wall",), "N", "lowest wall force since the detector's last peak"),
+    ("kinetic_energy", (), "J", "kinetic energy of the grains",
+     "the reference integrator's value at its last step, for its trapezoids"),
+    ("elastic_energy", (), "J", "elastic energy of the contacts",
+     "the reference integrator's value at its last step, for its trapezoids"),
+    ("left_wall_power", (), "W", "power of the left wall on the chain",
+     "the reference integrator's value at its last step, for its trapezoids"),
+    ("right_wall_power", (), "W", "power of the right wall on the chain",
+     "the reference integrator's value at its last step, for its trapezoids"),
+    ("dissipation_rate", (), "W", "rate of energy dissipation in the contacts",
+     "the reference integrator's value at its last step, for its trapezoids"),
+    ("next_sample_time", (), "s", "time of the next trajectory sample", "inf: no sample left"),
+    ("time", (), "s", "time of the state",
+     "the event integrator's clock; the reference integrator's time is steps times dt"),
+    ("steps", (), "1", "integrator steps since the start of the first run of the chain of continuations"),
+    ("events", (), "1", "contact events since the start of the first run (event integrator)"),
+    ("trajectory_window", (), "1", "index of the current trajectory window"),
+    ("period", (), "1", "period index of the state",
+     "the state is at the start of this period (unless integration.duration_s ended the run inside the one before)"),
+)
+"""(name, dims, units, long_name[, description]) of each part of the kernel's
+state (granpipe.kernels.layout.KernelState, as granpipe.restart maps it),
+registered as ``final_<name>`` (where every run ended) and ``start_<name>``
+(where a continued run began)."""
+for _prefix, _which in (("final_", "at the end of the run"), ("start_", "at the start of the continued run")):
+    for _name, _dims, _units, _long, *_description in RUN_STATE_VARIABLES:
+        register(f"{_prefix}{_name}", _dims, _units, f"{_long}, {_which}", *_description)
+
 
 def cf_attrs(name: str) -> dict[str, str]:
     var = REGISTRY[name]

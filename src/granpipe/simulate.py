@@ -3,9 +3,10 @@
 :func:`simulate` validates a scene, lays out the kernel's arrays, runs the
 chosen integrator in chunks of periods (with a progress bar on long runs)
 and turns the recordings into one xarray Dataset (variables in
-:mod:`granpipe.datasets`). A run that faults (overlap beyond the limit, order
-violated, non-finite state, full buffer) raises :class:`SimulationError` and
-returns nothing.
+:mod:`granpipe.datasets`), the kernel's final state included, from which
+another run can continue (:mod:`granpipe.restart`). A run that faults
+(overlap beyond the limit, order violated, non-finite state, full buffer)
+raises :class:`SimulationError` and returns nothing.
 """
 
 from __future__ import annotations
@@ -17,13 +18,14 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
-from granpipe import physics
+from granpipe import physics, restart
 from granpipe.datasets import make_dataset
 from granpipe.kernels import layout as L
 from granpipe.kernels.chain import Flags
 from granpipe.kernels.event import run_event
 from granpipe.kernels.verlet import run_verlet
 from granpipe.progress import Progress as _Progress
+from granpipe.restart import final_state_digest  # noqa: F401  (part of this module's API)
 from granpipe.scene import Scene
 
 
@@ -35,13 +37,20 @@ class SimulationError(RuntimeError):
 class KernelRun:
     """One run's kernel input and output (layouts in :mod:`granpipe.kernels.layout`):
     the scene derived once, the flags, the params array, the state the kernel
-    advances and the buffers it records into."""
+    advances and the buffers it records into; a continued run's origin (the
+    run it continues: its final state, as stored, and the period it ended at)."""
 
     derived: physics.Derived
     flags: Flags
     params: np.ndarray
     state: L.KernelState
     recordings: L.Recordings
+    origin: restart.Origin | None = None
+
+    @property
+    def first_period(self) -> int:
+        """Index of the run's first period: 0, or where the run it continues ended."""
+        return 0 if self.origin is None else self.origin.period
 
     @property
     def x(self) -> np.ndarray:
@@ -77,7 +86,9 @@ RUNNERS = {"verlet": run_verlet, "event": run_event}
 """integration.integrator -> kernel(flags, params, state, recordings, period_from, period_to)."""
 
 
-def kernel_params(scene: Scene, d: physics.Derived) -> np.ndarray:
+def kernel_params(scene: Scene, d: physics.Derived, first_period: int = 0) -> np.ndarray:
+    """The params array; times are absolute, so a run starting at ``first_period``
+    records from, and ends, that many periods later than the scene says."""
     p = np.zeros(L.NPARAM)
     p[L.P_MASS] = d.mass_kg
     p[L.P_RADIUS] = d.radius_m
@@ -95,20 +106,22 @@ def kernel_params(scene: Scene, d: physics.Derived) -> np.ndarray:
     p[L.P_FREQUENCY] = d.frequency_Hz
     p[L.P_DROP_RATIO] = scene.observables.peak_drop_ratio
     p[L.P_TRAJ_INTERVAL] = scene.observables.trajectory_interval_s
-    p[L.P_RECORD_FROM] = scene.integration.transient_periods * d.period_s
+    p[L.P_RECORD_FROM] = (first_period + scene.integration.transient_periods) * d.period_s
     p[L.P_CONTACT_STEPS] = scene.integration.contact_steps
-    p[L.P_END_TIME] = run_duration_s(scene)
+    p[L.P_END_TIME] = run_duration_s(scene, first_period)
     p[L.P_CLOSED_FORM] = 1.0 if scene.integration.closed_form_pairs else 0.0
     p[L.P_SWITCH] = L.SWITCH_RAMP if scene.contact.switch == "ramp" else L.SWITCH_HYSTERESIS
     p[L.P_SWITCH_WIDTH] = scene.contact.switch_width_m_s
     return p
 
 
-def run_duration_s(scene: Scene) -> float:
+def run_duration_s(scene: Scene, first_period: int = 0) -> float:
+    """When the run ends [s]: integration.duration_s or periods / f after the
+    start of ``first_period``."""
     integ = scene.integration
     if integ.duration_s is not None:
-        return integ.duration_s
-    return integ.periods / scene.drive.frequency_Hz
+        return first_period / scene.drive.frequency_Hz + integ.duration_s
+    return (first_period + integ.periods) / scene.drive.frequency_Hz
 
 
 def simulated_periods(scene: Scene) -> int:
@@ -130,6 +143,18 @@ def trajectory_capacity(scene: Scene) -> int:
     return int(expected) + 1
 
 
+def trajectory_windows_s(scene: Scene, d: physics.Derived, first_period: int = 0) -> np.ndarray:
+    """[start, end) times [s] of the trajectory windows, counted from ``first_period``."""
+    period = d.period_s
+    return np.array([[(first_period + a) * period, (first_period + b) * period]
+                     for a, b in scene.observables.trajectory_windows]).reshape(-1, 2)
+
+
+def _schedule_first_sample(state: L.KernelState, windows: np.ndarray) -> None:
+    state.scalars[L.KS_NEXT_SAMPLE] = windows[0, 0] if len(windows) else math.inf
+    state.counters[L.SC_WINDOW] = 0
+
+
 def initial_state(scene: Scene, params: np.ndarray, windows: np.ndarray) -> L.KernelState:
     """The kernel state at t = 0: the scene's initial positions and velocities, all contacts open."""
     n = scene.grains.N
@@ -137,34 +162,57 @@ def initial_state(scene: Scene, params: np.ndarray, windows: np.ndarray) -> L.Ke
     v = np.zeros(n) if scene.initial.velocities_m_s is None else np.array(scene.initial.velocities_m_s, float)
     scalars = np.zeros(L.NKS)
     scalars[L.KS_KINETIC] = 0.5 * params[L.P_MASS] * float(v @ v)
-    scalars[L.KS_NEXT_SAMPLE] = windows[0, 0] if len(windows) else math.inf
-    return L.KernelState(x=x, v=v, a=np.full(n, params[L.P_GRAVITY]), contacts=np.zeros((n + 1, L.NCS)),
-                         detectors=np.zeros((2, L.NPS)), scalars=scalars,
-                         counters=np.zeros(L.NSC, dtype=np.int64))
+    state = L.KernelState(x=x, v=v, a=np.full(n, params[L.P_GRAVITY]), contacts=np.zeros((n + 1, L.NCS)),
+                          detectors=np.zeros((2, L.NPS)), scalars=scalars,
+                          counters=np.zeros(L.NSC, dtype=np.int64))
+    _schedule_first_sample(state, windows)
+    return state
 
 
-def empty_recordings(scene: Scene, flags: Flags, windows: np.ndarray) -> L.Recordings:
-    """Buffers for what the scene records, sized from its observables (empty where off)."""
+def continued_state(scene: Scene, origin: restart.Origin, params: np.ndarray, flags: Flags,
+                    windows: np.ndarray) -> L.KernelState:
+    """The kernel state a continued run starts from: a copy of the parent's final
+    state, with this run's trajectory windows scheduled, and Verlet's last forces
+    evaluated again where the drive or eta_sep changed (:mod:`granpipe.restart`)."""
+    state = L.KernelState(*(np.array(part, copy=True) for part in origin.state))
+    _schedule_first_sample(state, windows)
+    parent = origin.scene
+    changed = (parent.drive != scene.drive or parent.contact.eta_sep != scene.contact.eta_sep)
+    if scene.integration.integrator == "verlet" and changed:
+        before = physics.derive(parent)
+        restart.reevaluate_verlet_boundary(state, kernel_params(parent, before, origin.period),
+                                           flags_from_scene(parent, before), params, flags)
+    return state
+
+
+def empty_recordings(scene: Scene, flags: Flags, windows: np.ndarray, first_period: int = 0) -> L.Recordings:
+    """Buffers for what the scene records, sized from its observables (empty where off).
+
+    The kernels index the per-period records by the absolute period, so a
+    continued run's rows start at ``first_period``; np.zeros leaves the rows
+    before it, which nothing writes, unbacked by physical memory where they are
+    large (calloc)."""
     o = scene.observables
     recorded_periods = scene.integration.periods - scene.integration.transient_periods
     n = scene.grains.N
     return L.Recordings(
-        per_period=np.zeros((scene.integration.periods, L.NPA)),
+        per_period=np.zeros((first_period + scene.integration.periods, L.NPA)),
         episodes=np.zeros((o.episodes_per_period * recorded_periods if flags.episodes else 0, L.NEP)),
         peaks=np.zeros((o.impacts_per_period * recorded_periods if flags.impacts else 0, L.NPK)),
         trajectory=np.zeros((trajectory_capacity(scene) if flags.trajectory else 0, L.trajectory_columns(n))),
         windows=windows, counts=np.zeros(L.NRC, dtype=np.int64), fault=np.zeros(L.NFT))
 
 
-def allocate(scene: Scene, derived: physics.Derived) -> KernelRun:
-    """Kernel arrays for the initial state of a scene."""
-    params = kernel_params(scene, derived)
+def allocate(scene: Scene, derived: physics.Derived, origin: restart.Origin | None = None) -> KernelRun:
+    """Kernel arrays for the initial state of a scene, or for its continuation from ``origin``."""
+    first = 0 if origin is None else origin.period
+    params = kernel_params(scene, derived, first)
     flags = flags_from_scene(scene, derived)
-    period = derived.period_s
-    windows = np.array([[a * period, b * period] for a, b in scene.observables.trajectory_windows]).reshape(-1, 2)
-    return KernelRun(derived=derived, flags=flags, params=params,
-                     state=initial_state(scene, params, windows),
-                     recordings=empty_recordings(scene, flags, windows))
+    windows = trajectory_windows_s(scene, derived, first)
+    state = (initial_state(scene, params, windows) if origin is None
+             else continued_state(scene, origin, params, flags, windows))
+    return KernelRun(derived=derived, flags=flags, params=params, state=state,
+                     recordings=empty_recordings(scene, flags, windows, first), origin=origin)
 
 
 _FAULTS = {
@@ -190,37 +238,61 @@ def fault_message(run: KernelRun, status: int) -> str:
     return f"simulation stopped at t = {rec.fault[L.FT_TIME]:.9g} s: {what}"
 
 
-def run_kernel(scene: Scene, progress: bool | None = None) -> tuple[KernelRun, float]:
-    """Run a scene's integrator over all periods; return its arrays and wall time [s]."""
+def run_kernel(scene: Scene, progress: bool | None = None,
+               origin: restart.Origin | None = None) -> tuple[KernelRun, float]:
+    """Run a scene's integrator over all periods (from ``origin``, if given);
+    return its arrays and wall time [s]."""
     derived = physics.derive(scene)
     physics.check_resolvable(scene, derived)
-    run = allocate(scene, derived)
+    run = allocate(scene, derived, origin)
     kernel = RUNNERS[scene.integration.integrator]
     bits = flag_bits(run.flags)
     periods = simulated_periods(scene)
+    offset = run.first_period
     chunk = max(1, periods // 100)
     bar = _Progress(periods, progress)
     start = time.perf_counter()
     try:
-        for first in range(0, periods, chunk):
-            last = min(periods, first + chunk)
+        for first in range(offset, offset + periods, chunk):
+            last = min(offset + periods, first + chunk)
             status = kernel(bits, run.params, run.state, run.recordings, first, last)
             if status != L.OK:
                 raise SimulationError(fault_message(run, status))
-            bar.update(last)
+            bar.update(last - offset)
     finally:
         bar.close()
     return run, time.perf_counter() - start
 
 
-def simulate(scene: Scene, progress: bool | None = None) -> xr.Dataset:
-    """Simulate a scene; the Dataset holds every requested recording."""
-    run, wall_s = run_kernel(scene, progress)
+def simulate(scene: Scene, progress: bool | None = None, continue_from: xr.Dataset | None = None) -> xr.Dataset:
+    """Simulate a scene; the Dataset holds every requested recording and the final state.
+
+    ``continue_from``: a run Dataset (from this function, or read back with
+    :func:`granpipe.datasets.open_dataset`) to continue from its final state,
+    at the period boundary where it ended, P0 (its ``final_period``). The
+    continued run's ``period`` coordinate is P0 .. P0 + periods - 1, and its
+    ``time`` coordinate and every recorded time are absolute; but
+    ``integration.periods``, ``.transient_periods``, ``.duration_s`` and
+    ``observables.trajectory_windows`` count periods from its own start, as do
+    the windows of :func:`granpipe.analysis.summarize_run` on the result (they
+    index its periods by position). What the scene may change is
+    :mod:`granpipe.restart`'s table, refused by name (ContinuationError, a
+    SceneError) before any work. The result records the origin: attributes
+    ``continued_from_period`` and ``continued_from_digest`` (the parent's
+    :func:`final_state_digest`), and its start state as ``start_*``.
+    """
+    origin = None if continue_from is None else restart.origin(continue_from, scene)
+    run, wall_s = run_kernel(scene, progress, origin)
     return to_dataset(scene, run, wall_s)
 
 
+def _per_period(run: KernelRun) -> np.ndarray:
+    """The per-period records of the run's own periods."""
+    return run.recordings.per_period[run.first_period:]
+
+
 def _energy_variables(run: KernelRun) -> dict[str, np.ndarray]:
-    per = run.recordings.per_period
+    per = _per_period(run)
     duration = np.where(per[:, L.PA_DURATION] > 0, per[:, L.PA_DURATION], np.nan)
     data = {"energy_start": per[:, L.PA_ENERGY_START],
             "kinetic_energy": per[:, L.PA_KINETIC_INT] / duration,
@@ -255,14 +327,19 @@ def _impact_variables(scene: Scene, run: KernelRun) -> dict[str, np.ndarray]:
     t = pk[:, L.PK_TIME]
     cycles = t / run.derived.period_s
     period_index = np.floor(cycles).astype(np.int64)
+    # A continued run's first peak may lie just before its start (detected after
+    # it): it belongs to the run continued from, which never saw it detected.
+    own = period_index >= run.first_period
+    pk, wall, t, cycles, period_index = pk[own], wall[own], t[own], cycles[own], period_index[own]
     phase = cycles - period_index
+    row = period_index - run.first_period
     count = np.zeros((periods, 2), dtype=np.int32)
-    np.add.at(count, (period_index, wall), 1)
+    np.add.at(count, (row, wall), 1)
     largest_force = np.full((periods, 2), np.nan)
     largest_phase = np.full((periods, 2), np.nan)
     order = np.argsort(pk[:, L.PK_FORCE], kind="stable")  # ascending: the largest is written last
-    largest_force[period_index[order], wall[order]] = pk[order, L.PK_FORCE]
-    largest_phase[period_index[order], wall[order]] = phase[order]
+    largest_force[row[order], wall[order]] = pk[order, L.PK_FORCE]
+    largest_phase[row[order], wall[order]] = phase[order]
     recorded = np.arange(periods) >= scene.integration.transient_periods
     count_f = np.where(recorded[:, None], count, -1)
     return {"impact_wall": wall, "impact_time": t, "impact_force": pk[:, L.PK_FORCE],
@@ -278,14 +355,31 @@ def _trajectory_variables(run: KernelRun) -> dict[str, np.ndarray]:
             "wall_force": tr[:, 3 + 2 * n:5 + 2 * n]}
 
 
+def _state_variables(scene: Scene, run: KernelRun) -> dict[str, np.ndarray]:
+    """The final state (every run) and, for a continued run, the start state as stored."""
+    data = restart.state_variables(run.state, run.first_period + scene.integration.periods, "final")
+    if run.origin is not None:
+        data.update(restart.state_variables(run.origin.state, run.origin.period, "start"))
+    return data
+
+
+def _origin_attrs(run: KernelRun) -> dict[str, object]:
+    if run.origin is None:
+        return {}
+    return {"continued_from_period": run.origin.period, "continued_from_digest": run.origin.digest,
+            "continued_from_scene": run.origin.scene.to_json()}
+
+
 def to_dataset(scene: Scene, run: KernelRun, wall_s: float) -> xr.Dataset:
     n = scene.grains.N
     o = scene.observables
     d = run.derived
     rec = run.recordings
+    first = run.first_period
     data: dict[str, np.ndarray] = {}
     coords: dict[str, np.ndarray] = {
-        "grain": np.arange(n), "wall": np.array(["left", "right"]), "period": np.arange(scene.integration.periods)}
+        "grain": np.arange(n), "wall": np.array(["left", "right"]),
+        "period": np.arange(first, first + scene.integration.periods), "contact": np.arange(n + 1)}
     if o.energy:
         data.update(_energy_variables(run))
     if o.episodes:
@@ -293,23 +387,26 @@ def to_dataset(scene: Scene, run: KernelRun, wall_s: float) -> xr.Dataset:
         coords["episode"] = np.arange(rec.counts[L.RC_EPISODES])
     if o.impacts:
         data.update(_impact_variables(scene, run))
-        coords["impact"] = np.arange(rec.counts[L.RC_PEAKS])
+        coords["impact"] = np.arange(len(data["impact_time"]))
     if o.trajectory:
         data.update(_trajectory_variables(run))
         coords["time"] = rec.trajectory[: rec.counts[L.RC_SAMPLES], 0]
+    data.update(_state_variables(scene, run))
+    start_counters = np.zeros(L.NSC, dtype=np.int64) if run.origin is None else run.origin.state.counters
     attrs = {
         "title": "granpipe simulation of a vibrated granular chain",
         "scene": scene.to_json(),
         "integrator": scene.integration.integrator,
         "Gamma": d.Gamma, "phi": d.phi, "N": n, "f": d.frequency_Hz,
         "wall_clock_s": wall_s,
-        "kernel_steps": int(run.state.counters[L.SC_STEP]),
-        "kernel_events": int(run.state.counters[L.SC_EVENTS]),
+        "kernel_steps": int(run.state.counters[L.SC_STEP] - start_counters[L.SC_STEP]),
+        "kernel_events": int(run.state.counters[L.SC_EVENTS] - start_counters[L.SC_EVENTS]),
         "eta_sep_kinetic_energy_restitution": scene.contact.eta_sep,
         "velocity_restitution": physics.velocity_restitution(scene.contact.eta_sep),
         "impact_rule": (f"a wall-force peak counts as an impact when the force falls below "
                         f"{o.peak_drop_ratio:g} times it on both sides"),
         **d.as_attrs(),
+        **_origin_attrs(run),
     }
     if o.impacts:
         attrs["impact_count_note"] = "-1 marks transient periods, in which impacts were not recorded"
