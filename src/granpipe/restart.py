@@ -103,6 +103,13 @@ def state_variables(state: L.KernelState, period: int, prefix: str) -> dict[str,
     return out
 
 
+def state_nbytes(n_grains: int) -> int:
+    """Bytes of one stored state (``<prefix>_*`` with its period) of a chain of
+    ``n_grains`` (granpipe.resources counts them in a run's Dataset)."""
+    rows = {"x": n_grains, "v": n_grains, "a": n_grains, "contacts": n_grains + 1, "detectors": 2}
+    return 8 * (sum(rows.get(field, 1) for _, field, _ in STATE_PARTS) + 1)
+
+
 def _names(prefix: str) -> list[str]:
     return [f"{prefix}_{name}" for name, _, _ in STATE_PARTS] + [f"{prefix}_{PERIOD}"]
 

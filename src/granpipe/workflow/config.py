@@ -58,12 +58,26 @@ def points_per_study_limit(config: Mapping[str, Any]) -> int:
     return int((config.get("limits") or {}).get("points_per_study", POINTS_PER_STUDY_LIMIT))
 
 
+def is_finite_number(value: float) -> bool:
+    """math.isfinite for any number: an int too large for a float (10**400,
+    which YAML reads exactly) is not finite here rather than an OverflowError."""
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
+def shown(value: float) -> str:
+    """A config number as an error message shows it (an int of 400 digits cut short)."""
+    return f"{value:g}" if is_finite_number(value) or not isinstance(value, int) else f"{str(value)[:12]}..."
+
+
 def range_count(item: Mapping[str, float], where: str) -> int:
     """How many values ``{from, to, step}`` holds (both ends included),
     computed without listing them; refuses a range that is not one."""
     start, stop, step = item["from"], item["to"], item["step"]
-    text = f"{where} = {{from: {start:g}, to: {stop:g}, step: {step:g}}}"
-    if not all(math.isfinite(v) for v in (start, stop, step)):
+    text = f"{where} = {{from: {shown(start)}, to: {shown(stop)}, step: {shown(step)}}}"
+    if not all(is_finite_number(v) for v in (start, stop, step)):
         raise ConfigError(f"{text}: from, to and step must be finite numbers")
     if step <= 0:
         raise ConfigError(f"{text}: step must be > 0")
@@ -93,8 +107,8 @@ def axis_values(items: Sequence, where: str, limit: int) -> list[float]:
         if isinstance(item, Mapping):
             values.update(round(item["from"] + i * item["step"], VALUE_DECIMALS)
                           for i in range(range_count(item, where)))
-        elif not math.isfinite(item):
-            raise ConfigError(f"{where}: {item} is not a finite number")
+        elif not is_finite_number(item):
+            raise ConfigError(f"{where}: {shown(item)} is not a finite number")
         else:
             values.add(round(item, VALUE_DECIMALS))
     return sorted(values)
