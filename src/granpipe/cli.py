@@ -2,6 +2,7 @@
 
     granpipe simulate --n 5 --phi 0.5 --f 50 --gamma 20 --periods 1000 -o run.nc
     granpipe simulate --scene scene.yaml --integrator verlet --dt 1e-8 -o run.nc
+    granpipe simulate --continue-from run.nc --periods 400 --gamma 22 -o next.nc
     granpipe collide --partner wall --speed 1.0 --wall-speed 0.3 --json
     granpipe summarize run.nc --json
     granpipe animate run.nc -o chain.mp4 --window 995:1000 --fps 30
@@ -104,11 +105,13 @@ def _memory_limit(args: argparse.Namespace) -> int | None:
     return parse_limit_mb(args.memory_limit_mb, "--memory-limit-mb")
 
 
-def _load_scene(args: argparse.Namespace):
+def _load_scene(args: argparse.Namespace, parent=None):
+    """The scene file's scene, else the default one, or the scene of the run
+    continued from (``parent``); the options override it."""
     from granpipe.scene import Scene
 
     if not args.scene:
-        return Scene().replace(**_overrides(args))
+        return (Scene() if parent is None else _continued_scene(parent)).replace(**_overrides(args))
     try:
         scene = Scene.from_yaml(args.scene)
     except OSError as err:
@@ -116,15 +119,37 @@ def _load_scene(args: argparse.Namespace):
     return scene.replace(**_overrides(args))
 
 
+def _continued_scene(parent):
+    """The scene of the run continued from, recording from its own start: no
+    transient and no trajectory window unless the options ask for them."""
+    from granpipe.restart import parent_scene
+
+    return parent_scene(parent).replace(integration={"transient_periods": 0},
+                                        observables={"trajectory_windows": []})
+
+
+def _load_parent(path_text: str):
+    """The run file to continue from, or a UsageError saying why it cannot be read."""
+    from granpipe.datasets import CorruptDatasetError, open_dataset
+
+    try:
+        return open_dataset(path_text)
+    except FileNotFoundError:
+        raise UsageError(f"--continue-from {path_text!r}: no such file") from None
+    except CorruptDatasetError as err:
+        raise UsageError(f"--continue-from: {err}") from None
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from granpipe.datasets import write_netcdf
     from granpipe.resources import check_memory
     from granpipe.simulate import simulate
 
-    scene = _load_scene(args)
+    parent = None if args.continue_from is None else _load_parent(args.continue_from)
+    scene = _load_scene(args, parent)
     check_memory(scene, _memory_limit(args))
     output = _check_output(args.output)   # last: it makes the folder, for a run that will go ahead
-    ds = simulate(scene, progress=args.progress)
+    ds = simulate(scene, progress=args.progress, continue_from=parent)
     write_netcdf(ds, output)
     print(f"wrote {output}: {scene.grains.N} grains, {scene.integration.periods} periods, "
           f"{ds.attrs['wall_clock_s']:.2f} s ({scene.integration.integrator})")
@@ -257,6 +282,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     sim = sub.add_parser("simulate", help="simulate one scene and write a netCDF file")
     sim.add_argument("--scene", help="scene YAML file (command-line options override it)")
+    sim.add_argument("--continue-from", metavar="RUN.nc",
+                     help="continue this run from its final state; the scene is its own (with no transient and "
+                          "no trajectory unless given), the options override what a continued run may change "
+                          "(the drive's Gamma, --periods, --transient, --trajectory, --contact-steps, --eta-sep); "
+                          "periods count from the continued run's start")
     sim.add_argument("--n", type=_scalar, help="number of grains N")
     sim.add_argument("--phi", type=_scalar, help="filling fraction phi = N d / L")
     sim.add_argument("--f", type=_scalar, help="drive frequency [Hz]")

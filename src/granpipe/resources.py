@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Mapping
 
 from granpipe.kernels import layout as L
+from granpipe.restart import state_nbytes
 from granpipe.scene import Scene, SceneError
 
 AVAILABLE_FRACTION = 0.5
@@ -113,7 +114,8 @@ def dataset_parts(scene: Scene, episodes: int | None = None, impacts: int | None
     impacts = full_impacts if impacts is None else impacts
     samples = trajectory_rows(scene) if samples is None else samples
     return {
-        "grain and contact state": n * FLOAT + _WALL_COORDINATE,
+        # the grain, wall and contact coordinates, and the final state (restart.py)
+        "grain and contact state": n * FLOAT + _WALL_COORDINATE + (n + 1) * FLOAT + state_nbytes(n),
         "per-period records": periods * (FLOAT + (_PER_PERIOD_ENERGY if o.energy else 0)
                                          + (_PER_PERIOD_IMPACTS if o.impacts else 0)),
         "episodes": episodes * _PER_EPISODE if o.episodes else 0,
