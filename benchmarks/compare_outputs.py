@@ -10,9 +10,9 @@ kernel's final state (positions, velocities, accelerations, contact states)
 and counters.
 
 The other commit is checked out with ``git worktree add`` into a temporary
-folder and the same scene set runs there in a child process with that
-checkout's ``src`` first on PYTHONPATH (this script, not the other commit's,
-defines the set). Its outputs are kept in ``results/compare_outputs/`` under
+folder (benchmarks/checkout.py) and the same scene set runs there in a child
+process with that checkout's ``src`` first on PYTHONPATH (this script, not
+the other commit's, defines the set). Its outputs are kept in ``results/compare_outputs/`` under
 the commit's hash and a digest of the scene set, so a second comparison
 against the same commit reruns only this checkout.
 
@@ -31,13 +31,13 @@ import json
 import os
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
+from checkout import ROOT, commit_of, imported_from, worktree
+
 IGNORED_ATTRS = ("wall_clock_s",)
 
 
@@ -189,26 +189,19 @@ def _load(path: Path) -> dict[str, np.ndarray]:
 
 def reference(rev: str, names: list[str] | None) -> dict[str, np.ndarray]:
     """The scene set's outputs at commit ``rev``, from the cache or run there."""
-    commit = subprocess.run(["git", "rev-parse", rev], cwd=ROOT, capture_output=True, text=True,
-                            check=True).stdout.strip()
+    commit = commit_of(rev)
     tag = "-".join(sorted(names)) if names else "all"
     cache = ROOT / "results" / "compare_outputs" / (
         f"{commit[:12]}-{set_digest()}-{hashlib.sha256(tag.encode()).hexdigest()[:8]}.npz")
     if cache.exists():
         return _load(cache)
-    with tempfile.TemporaryDirectory(prefix="granpipe-compare-") as tmp:
-        tree = Path(tmp) / "tree"
-        subprocess.run(["git", "worktree", "add", "--detach", "--quiet", str(tree), commit], cwd=ROOT,
-                       check=True)
-        try:
-            env = dict(os.environ, PYTHONPATH=str(tree / "src"))
-            args = [sys.executable, str(Path(__file__).resolve()), "--save", str(cache), "--expect-src",
-                    str(tree / "src")]
-            for name in names or []:
-                args += ["--only", name]
-            subprocess.run(args, env=env, cwd=tmp, check=True)
-        finally:
-            subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT, check=True)
+    with worktree(commit) as tree:
+        env = dict(os.environ, PYTHONPATH=str(tree / "src"))
+        args = [sys.executable, str(Path(__file__).resolve()), "--save", str(cache), "--expect-src",
+                str(tree / "src")]
+        for name in names or []:
+            args += ["--only", name]
+        subprocess.run(args, env=env, cwd=tree.parent, check=True)
     return _load(cache)
 
 
@@ -224,11 +217,7 @@ def main() -> int:
         print("\n".join(scenes()))
         return 0
     if args.expect_src:
-        import granpipe
-
-        where = Path(granpipe.__file__).resolve()
-        if Path(args.expect_src).resolve() not in where.parents:
-            raise SystemExit(f"granpipe imported from {where}, not from {args.expect_src}")
+        imported_from(args.expect_src)
     if args.save:
         _save(args.save, args.only)
         return 0

@@ -21,6 +21,8 @@ from granpipe.kernels.layout import (
 
 Flags = namedtuple("Flags", ["dissipation", "wall_motion", "gravity", "energy", "impacts", "episodes",
                              "trajectory"])
+"""The kernels' switches, chosen from the scene (:func:`granpipe.simulate.flags_from_scene`);
+the kernels take them as one int, bit i for field i (layout.F_*)."""
 
 Chain = namedtuple("Chain", [
     "mass", "radius", "diameter", "k_grain", "k_wall",
