@@ -86,7 +86,8 @@ def test_force_energy_and_stiffness_are_one_law():
     assert law.stored_energy_at(law.elastic_force(k, d), d) == pytest.approx(law.stored_energy(k, d), rel=1e-15)
     eps = 1e-6 * d
     slope = (law.elastic_force(k, d + eps) - law.elastic_force(k, d - eps)) / (2 * eps)
-    assert law.stiffness(k, d) == pytest.approx(slope, rel=1e-8)
+    assert law.stiffness(k, math.sqrt(d)) == pytest.approx(slope, rel=1e-8)
+    assert law.elastic_force_at(k, d, math.sqrt(d)) == law.elastic_force(k, d)
 
 
 def test_ramp_eta_and_its_slope():
@@ -124,24 +125,25 @@ def test_time_derivatives_of_the_energy_integrals():
 
     def force(t):
         d, _, eta = _along(t, d0, rate, acc, eta0, eta_rate)
-        return law.force_and_rate(eta, eta_rate, k, d, 0.0)[0]
+        return law.force_and_rate(eta, eta_rate, k, d, math.sqrt(d), 0.0)[0]
 
     def dissipation(t):
         d, r, eta = _along(t, d0, rate, acc, eta0, eta_rate)
-        return law.band_dissipation_rate(eta, eta_rate, k, d, r, acc)[0]
+        return law.band_dissipation_rate(eta, eta_rate, k, d, math.sqrt(d), r, acc)[0]
 
-    f, df = law.force_and_rate(eta0, eta_rate, k, d0, rate)
+    f, df = law.force_and_rate(eta0, eta_rate, k, d0, math.sqrt(d0), rate)
     assert f == pytest.approx(eta0 * k * d0**1.5, rel=1e-15)
     assert df == pytest.approx((force(dt) - force(-dt)) / (2 * dt), rel=1e-8)
-    q, dq = law.band_dissipation_rate(eta0, eta_rate, k, d0, rate, acc)
+    q, dq = law.band_dissipation_rate(eta0, eta_rate, k, d0, math.sqrt(d0), rate, acc)
     assert q == pytest.approx(-(law.elastic_force(k, d0) - f) * rate, rel=1e-14)
     assert dq == pytest.approx((dissipation(dt) - dissipation(-dt)) / (2 * dt), rel=1e-8)
 
 
 def test_separation_dissipation_is_the_lost_share_of_the_stored_energy():
     k, da, db, eta = K_GRAIN, 4e-6, 1e-6, 0.9
-    assert law.separation_dissipation(eta, k, da, db) == pytest.approx(
-        (1 - eta) * (law.stored_energy(k, da) - law.stored_energy(k, db)), rel=1e-14)
+    # the work of F_el - F = (1 - eta) F_el as the overlap shrinks from da to db
+    lost = law.separation_dissipation(eta, law.stored_energy(k, da), law.stored_energy(k, db))
+    assert lost == pytest.approx(_gauss(lambda s: (1 - eta) * k * s**1.5, db, da), rel=1e-12)
     assert law.band_relaxation_rate(eta, k, da, 1e-3, MASS) == pytest.approx(
         (1 - eta) * law.elastic_force(k, da) / (1e-3 * MASS), rel=1e-14)
 

@@ -18,10 +18,11 @@ peak overlap at approach speed u  (5 mu u^2 / (4 k))^(2/5)
 elastic duration                  2 I_t delta_max / u (2.9432 delta_max / u)
 ================================  =========================================
 
-Each function keeps the floating-point evaluation order of the expression it
-replaced in the integrators (a * b * c is not a * (b * c) in the last bit),
-which is why a few near-identical forms coexist (the stored energy from the
-overlap and from the force just computed). :mod:`granpipe.physics` holds the
+The square root of an overlap is the costly part of the law, so the event
+integrator computes it once per contact and evaluation and the functions of
+the overlap used there take it as ``root`` (the ``_at`` forms and the energy
+integrals' derivatives); the others compute it. The stored energy also has a
+form from the force just computed. :mod:`granpipe.physics` holds the
 same closed forms in plain Python, as the theory the tests compare against
 (tests/test_contact_law.py), and the Hertz integrals both use.
 """
@@ -82,7 +83,13 @@ def reduced_mass_of(c, n, mass, mu_grain):
 @njit(cache=True, inline="always")
 def elastic_force(k, delta):
     """F_el = k delta^1.5 [N] at overlap delta > 0 [m]."""
-    return k * delta * math.sqrt(delta)
+    return elastic_force_at(k, delta, math.sqrt(delta))
+
+
+@njit(cache=True, inline="always")
+def elastic_force_at(k, delta, root):
+    """F_el [N] from the overlap [m] and its square root, computed once per evaluation."""
+    return k * delta * root
 
 
 @njit(cache=True, inline="always")
@@ -98,9 +105,9 @@ def stored_energy_at(elastic_force_N, delta):
 
 
 @njit(cache=True, inline="always")
-def stiffness(k, delta):
-    """dF_el / d delta = (3/2) k delta^0.5 [N/m]."""
-    return 1.5 * k * math.sqrt(delta)
+def stiffness(k, root):
+    """dF_el / d delta = (3/2) k delta^0.5 [N/m], from root = delta^0.5 [m^0.5]."""
+    return 1.5 * k * root
 
 
 @njit(cache=True, inline="always")
@@ -112,6 +119,17 @@ def ramp_eta(rate, eta_sep, half_width):
     else:
         sw = 1.0 if rate > 0.0 else (-1.0 if rate < 0.0 else 0.0)
     return 0.5 * (1.0 + eta_sep) + 0.5 * (1.0 - eta_sep) * sw
+
+
+@njit(cache=True, inline="always")
+def eta(phase, rate, eta_sep, half_width):
+    """eta of a contact in a phase at overlap rate [m/s]: 1 in compression, eta_sep in
+    separation, the ramp in its band."""
+    if phase == PHASE_SEPARATION:
+        return eta_sep
+    if phase == PHASE_BAND:
+        return ramp_eta(rate, eta_sep, half_width)
+    return 1.0
 
 
 @njit(cache=True, inline="always")
@@ -141,30 +159,28 @@ def hysteresis_phase(phase, rate, reload_speed):
 
 
 @njit(cache=True, inline="always")
-def force_and_rate(eta, eta_rate, k, delta, rate):
-    """F = eta k delta^1.5 [N] and dF/dt [N/s] at overlap rate [m/s], eta changing
-    at eta_rate [1/s]."""
-    s = math.sqrt(delta)
-    return eta * k * delta * s, eta * 1.5 * k * s * rate + eta_rate * k * delta * s
+def force_and_rate(eta, eta_rate, k, delta, root, rate):
+    """F = eta k delta^1.5 [N] and dF/dt [N/s] at overlap delta [m] (root its square
+    root) and overlap rate [m/s], eta changing at eta_rate [1/s]."""
+    elastic = elastic_force_at(k, delta, root)
+    return eta * elastic, eta * stiffness(k, root) * rate + eta_rate * elastic
 
 
 @njit(cache=True, inline="always")
-def separation_dissipation(eta_sep, k, delta_from, delta_to):
-    """Energy [J] dissipated while a separating overlap shrinks from delta_from to
-    delta_to: (1 - eta_sep) times the drop of the stored energy, exactly."""
-    sa = math.sqrt(delta_from)
-    sb = math.sqrt(delta_to)
-    return (1.0 - eta_sep) * 0.4 * k * (delta_from * delta_from * sa - delta_to * delta_to * sb)
+def separation_dissipation(eta_sep, stored_from, stored_to):
+    """Energy [J] dissipated while a separating overlap shrinks from stored elastic
+    energy stored_from to stored_to [J]: (1 - eta_sep) times the drop, exactly."""
+    return (1.0 - eta_sep) * (stored_from - stored_to)
 
 
 @njit(cache=True, inline="always")
-def band_dissipation_rate(eta, eta_rate, k, delta, rate, rate_rate):
+def band_dissipation_rate(eta, eta_rate, k, delta, root, rate, rate_rate):
     """Dissipation rate (F_el - F)(-rate) [W] inside the ramp's band and its time
-    derivative [W/s], rate_rate the overlap's acceleration [m/s^2]."""
-    fe = elastic_force(k, delta)
-    s = math.sqrt(delta)
+    derivative [W/s] at overlap delta [m] (root its square root), rate_rate the
+    overlap's acceleration [m/s^2]."""
+    fe = elastic_force_at(k, delta, root)
     q = -(1.0 - eta) * fe * rate
-    dq = eta_rate * fe * rate - (1.0 - eta) * 1.5 * k * s * rate * rate - (1.0 - eta) * fe * rate_rate
+    dq = eta_rate * fe * rate - (1.0 - eta) * stiffness(k, root) * rate * rate - (1.0 - eta) * fe * rate_rate
     return q, dq
 
 

@@ -1,5 +1,5 @@
-"""Free flight, exactly: when no contact is open every grain moves under the constant
-force m g, and the next contact time is found without a step.
+"""Free flight, exactly: a grain in no closed contact moves under the constant force
+m g, and the next contact among such grains is found without a step.
 
 Grain-grain contact times are closed-form; a grain-wall contact time is the
 first root of the gap against the sine wall, found by conservative
@@ -14,7 +14,7 @@ import math
 from numba import njit
 
 from granpipe.kernels.chain import wall_offset
-from granpipe.kernels.layout import PA_DURATION, PA_KINETIC_INT
+from granpipe.kernels.cluster import FREE, is_watched_by_flight
 
 # Gap below which a free-flight root counts as reached [in units of the radius]:
 # a timing error of about 1e-12 R / v, far below every tolerance.
@@ -25,14 +25,15 @@ MAX_JUMPS = 200
 
 
 @njit(cache=True, inline="always")
-def next_contact(k, wall_motion, x, v, cf_grain, t, horizon):
-    """(time [s], contact) of the first contact that starts in [t, horizon] among the
-    grains outside closed-form pairs (cf_grain < 0); contact -1 if none does."""
+def next_contact(k, wall_motion, x, v, role, t, horizon):
+    """(time [s], contact) of the first contact that starts in [t, horizon] among those
+    whose grains fly (no side active or in a closed-form pair: kernels.cluster's roles);
+    contact -1 if none does."""
     n = x.shape[0]
     t_new = horizon
     event_c = -1
     for c in range(1, n):
-        if cf_grain[c - 1] >= 0 or cf_grain[c] >= 0:
+        if not is_watched_by_flight(role, c, n):
             continue
         closing = v[c - 1] - v[c]
         if closing > 0.0:
@@ -42,35 +43,38 @@ def next_contact(k, wall_motion, x, v, cf_grain, t, horizon):
                 t_new = tc
                 event_c = c
     for side in range(2):
-        i = 0 if side == 0 else n - 1
-        if cf_grain[i] >= 0:
+        c = 0 if side == 0 else n
+        if not is_watched_by_flight(role, c, n):
             continue
+        i = 0 if side == 0 else n - 1
         tw, touches = wall_contact_time(side, x[i], v[i], t, t_new, k.gravity, k.radius,
                                         k.x_left0 if side == 0 else k.x_right0,
                                         k.amplitude, k.omega, wall_motion)
         if tw < t_new:
             t_new = tw
-            event_c = (0 if side == 0 else n) if touches else -1
+            event_c = c if touches else -1
         elif touches and tw == t_new:
-            event_c = 0 if side == 0 else n
+            event_c = c
     return t_new, event_c
 
 
 @njit(cache=True, inline="always")
-def fly(k, energy, x, v, acc, cf_grain, dt, per, p):
-    """Move the free grains exactly over dt [s]; with energy, add the flight's exact
-    kinetic-energy integral and duration to period p."""
-    n = x.shape[0]
+def kinetic_integral(k, v, role, dt):
+    """int (m/2) v^2 dt [J s] of the free grains over a flight of dt [s], exactly."""
     g = k.gravity
-    if energy:
-        ke_int = 0.0
-        for i in range(n):
-            if cf_grain[i] < 0:
-                ke_int += v[i] * v[i] * dt + v[i] * g * dt * dt + g * g * dt * dt * dt / 3.0
-        per[p, PA_KINETIC_INT] += 0.5 * k.mass * ke_int
-        per[p, PA_DURATION] += dt
-    for i in range(n):
-        if cf_grain[i] < 0:
+    ke_int = 0.0
+    for i in range(v.shape[0]):
+        if role[i] == FREE:
+            ke_int += v[i] * v[i] * dt + v[i] * g * dt * dt + g * g * dt * dt * dt / 3.0
+    return 0.5 * k.mass * ke_int
+
+
+@njit(cache=True, inline="always")
+def fly(k, x, v, acc, role, dt):
+    """Move the free grains exactly over dt [s]."""
+    g = k.gravity
+    for i in range(x.shape[0]):
+        if role[i] == FREE:
             x[i] += v[i] * dt + 0.5 * g * dt * dt
             v[i] += g * dt
             acc[i] = g

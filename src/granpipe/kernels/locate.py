@@ -11,7 +11,8 @@ import math
 
 from numba import njit
 
-from granpipe.kernels.layout import PHASE_BAND, PHASE_COMPRESSION, PHASE_OPEN, PHASE_SEPARATION
+from granpipe.kernels.cluster import SZ_WATCHED
+from granpipe.kernels.layout import CS_PHASE, PHASE_BAND, PHASE_COMPRESSION, PHASE_OPEN, PHASE_SEPARATION
 
 EV_NONE = 0
 EV_START = 1
@@ -156,3 +157,24 @@ def contact_event(phase, d0, r0, d1, r1, h, dissipation, band, comp_exit, band_e
                 kind = EV_RELOAD
                 target = PHASE_BAND if band else PHASE_COMPRESSION
     return th, kind, target
+
+
+@njit(cache=True, inline="always")
+def first_event(cs, cl, start, end, h, dissipation, band, comp_exit, band_exit, reload):
+    """The step's first event among the watched contacts (kernels.cluster): (th in
+    [0, 1] or NOT_IN_STEP, contact, event, next phase), from the overlaps and rates at
+    the step's start and end."""
+    best = NOT_IN_STEP
+    best_c = -1
+    best_kind = EV_NONE
+    best_target = PHASE_OPEN
+    for j in range(cl.sizes[SZ_WATCHED]):
+        c = cl.watched[j]
+        th, kind, target = contact_event(cs[c, CS_PHASE], start.overlap[c], start.rate[c], end.overlap[c],
+                                         end.rate[c], h, dissipation, band, comp_exit, band_exit, reload)
+        if th < best:
+            best = th
+            best_c = c
+            best_kind = kind
+            best_target = target
+    return best, best_c, best_kind, best_target

@@ -150,14 +150,17 @@ def open_pair(c, t, tau, speed, x, v, pairs, k, e):
 
 
 @njit(cache=True, inline="always")
-def release_pairs(fl, k, e, state, recordings, pairs, acc, t, p):
+def release_pairs(fl, k, e, state, recordings, pairs, t, p):
     """Let every pair that has ended by t leave: grains at their exit state, the
-    collision's energy integrals into period p, its episode recorded."""
+    collision's energy integrals into period p, its episode recorded. Returns
+    whether one did (the grains fly again)."""
     x, v, cs = state.x, state.v, state.contacts
     n = x.shape[0]
     g = k.gravity
+    released = False
     for c in range(1, n):
         if pairs.end[c] <= t:
+            released = True
             state.counters[SC_EVENTS] += 1
             s = pairs.end[c] - pairs.start[c]
             u = pairs.speed[c]
@@ -168,8 +171,6 @@ def release_pairs(fl, k, e, state, recordings, pairs, acc, t, p):
             restitution = math.sqrt(pairs.ratio[c])
             v[c - 1] = vcm - 0.5 * restitution * u
             v[c] = vcm + 0.5 * restitution * u
-            acc[c - 1] = g
-            acc[c] = g
             pairs.grain[c - 1] = -1
             pairs.grain[c] = -1
             dmax = law.peak_overlap(k.k_grain, e.mu_grain, u)
@@ -188,3 +189,4 @@ def release_pairs(fl, k, e, state, recordings, pairs, acc, t, p):
                                    dmax)
                 rec.close_episode(cs, c, pairs.end[c], restitution * u, start >= k.record_from, recordings)
             pairs.end[c] = math.inf
+    return released

@@ -1,0 +1,217 @@
+"""Clusters: which grains a numerical step moves, which contacts it watches, and their forces.
+
+A grain is *active* while one of its contacts is closed (not open: in
+compression, separation or the ramp's band). Only the active grains feel a
+force, so only they need the numerical step; every other grain flies
+exactly. Stepping the whole chain whenever any contact was closed made a
+step's cost grow with N (538 ns a step at N = 10 against 356 at N = 5),
+while one or two contacts are closed in most steps (N = 10, f = 25 Hz,
+Gamma = 25: one in 67 % of the steps, two in 24 %, more in 9 %).
+
+Each grain has a role (``Cluster.role``), set by :func:`gather` after every
+event:
+
+======  ===================================================================
+ACTIVE  in a closed contact: stepped by the integrator
+HALO    free, next to an active grain: stepped with it (no force acts on it,
+        so the step moves it as exactly as a flight would), so that its
+        contact with the cluster is found on the step's cubic
+FREE    flies exactly (:func:`granpipe.kernels.flight.fly`); its contacts
+        with other free or halo grains and with the walls are found in
+        closed form (:func:`granpipe.kernels.flight.next_contact`)
+PAIR    in a closed-form pair (:mod:`granpipe.kernels.pairs`): neither stepped
+        nor watched, its window is proven free of other contacts
+======  ===================================================================
+
+A step watches the contacts with an active side (the closed ones and the
+open ones at a cluster's edge) for events; the other open contacts start at
+times known in closed form, which bound the step.
+
+Per-contact arrays (float64[C]) hold, for the watched contacts, the overlap
+[m] and its rate [m/s], and for the closed ones the square root of the
+overlap, the elastic force F_el [N] and the force F = eta F_el [N]; the force
+of an open contact is kept at 0, so a grain's acceleration is
+(F_left - F_right) / m + g.
+"""
+
+from collections import namedtuple
+
+import math
+
+import numpy as np
+from numba import njit
+
+from granpipe.kernels import NO_REFCOUNT
+from granpipe.kernels import contact as law
+from granpipe.kernels.layout import CS_PHASE, PHASE_OPEN
+
+FREE = 0
+HALO = 1
+ACTIVE = 2
+PAIR = 3
+
+Cluster = namedtuple("Cluster", ["role", "stepped", "closed", "watched", "sizes"])
+"""role: int64[N] (FREE, HALO, ACTIVE, PAIR); stepped: int64[N], the stepped
+grains (active and halo) in order; closed, watched: int64[C], the closed and
+the watched contacts in order; sizes: int64[3], how many of each (SZ_*)."""
+
+SZ_STEPPED = 0
+SZ_CLOSED = 1
+SZ_WATCHED = 2
+
+Contacts = namedtuple("Contacts", ["overlap", "rate", "root", "elastic", "force"])
+"""One evaluation of the contacts (float64[C] each): overlap [m] and rate [m/s] of
+the watched contacts, sqrt(max(overlap, 0)) [m^0.5], F_el [N] and F [N] of the
+closed ones (F = 0 for every open contact)."""
+
+
+@njit(cache=True)
+def new_cluster(n):
+    return Cluster(role=np.zeros(n, np.int64), stepped=np.zeros(n, np.int64),
+                   closed=np.zeros(n + 1, np.int64), watched=np.zeros(n + 1, np.int64),
+                   sizes=np.zeros(3, np.int64))
+
+
+@njit(cache=True)
+def new_contacts(n):
+    c = np.zeros(n + 1)
+    return Contacts(overlap=c.copy(), rate=c.copy(), root=c.copy(), elastic=c.copy(), force=c.copy())
+
+
+@njit(cache=True, **NO_REFCOUNT)
+def gather(cs, pair_grain, cl):
+    """Roles, stepped grains, closed and watched contacts from the contacts' phases and
+    the closed-form pairs (pair_grain[i] >= 0: grain i is in one)."""
+    n = cl.role.shape[0]
+    role = cl.role
+    for i in range(n):
+        role[i] = PAIR if pair_grain[i] >= 0 else FREE
+    n_closed = 0
+    for c in range(n + 1):
+        if cs[c, CS_PHASE] != PHASE_OPEN:
+            cl.closed[n_closed] = c
+            n_closed += 1
+            if c > 0:
+                role[c - 1] = ACTIVE
+            if c < n:
+                role[c] = ACTIVE
+    for i in range(n):
+        if role[i] == FREE and ((i > 0 and role[i - 1] == ACTIVE) or (i < n - 1 and role[i + 1] == ACTIVE)):
+            role[i] = HALO
+    n_stepped = 0
+    for i in range(n):
+        if role[i] == ACTIVE or role[i] == HALO:
+            cl.stepped[n_stepped] = i
+            n_stepped += 1
+    n_watched = 0
+    for c in range(n + 1):
+        left = role[c - 1] if c > 0 else FREE
+        right = role[c] if c < n else FREE
+        if (left == ACTIVE or right == ACTIVE) and left != PAIR and right != PAIR:
+            cl.watched[n_watched] = c
+            n_watched += 1
+    cl.sizes[SZ_STEPPED] = n_stepped
+    cl.sizes[SZ_CLOSED] = n_closed
+    cl.sizes[SZ_WATCHED] = n_watched
+
+
+@njit(cache=True, inline="always")
+def is_watched_by_flight(role, c, n):
+    """Whether contact c's start is found in closed form: no side active or in a pair."""
+    if c > 0 and (role[c - 1] == ACTIVE or role[c - 1] == PAIR):
+        return False
+    if c < n and (role[c] == ACTIVE or role[c] == PAIR):
+        return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def accelerations(cl, force, acc, inv_mass, gravity):
+    """acc [m/s^2] of the stepped grains from the contact forces [N]."""
+    for j in range(cl.sizes[SZ_STEPPED]):
+        i = cl.stepped[j]
+        acc[i] = (force[i] - force[i + 1]) * inv_mass + gravity
+
+
+@njit(cache=True, inline="always")
+def stage_forces(k, cs, cl, x, v, off, vw, force):
+    """Forces [N] of the closed contacts at positions x [m] (velocities v [m/s], used
+    only inside the ramp's band), walls displaced by off [m] moving at vw [m/s]."""
+    n = x.shape[0]
+    for j in range(cl.sizes[SZ_CLOSED]):
+        c = cl.closed[j]
+        d, rate = law.overlap(c, n, x, v, k.radius, k.diameter, k.x_left0 + off, k.x_right0 + off, vw)
+        f = 0.0
+        if d > 0.0:
+            f = law.eta(cs[c, CS_PHASE], rate, k.eta_sep, k.half_width) * law.elastic_force(
+                law.stiffness_of(c, n, k.k_grain, k.k_wall), d)
+        force[c] = f
+
+
+@njit(cache=True, inline="always")
+def watched_geometry(k, cl, x, v, off, vw, ev):
+    """Overlaps [m] and rates [m/s] of the watched contacts into ev."""
+    n = x.shape[0]
+    for j in range(cl.sizes[SZ_WATCHED]):
+        c = cl.watched[j]
+        d, rate = law.overlap(c, n, x, v, k.radius, k.diameter, k.x_left0 + off, k.x_right0 + off, vw)
+        ev.overlap[c] = d
+        ev.rate[c] = rate
+
+
+@njit(cache=True, inline="always")
+def closed_forces(k, cs, cl, ev):
+    """sqrt of the overlap, F_el and F [N] of the closed contacts from ev's overlaps and rates."""
+    n = cs.shape[0] - 1
+    for j in range(cl.sizes[SZ_CLOSED]):
+        c = cl.closed[j]
+        d = ev.overlap[c]
+        root = 0.0
+        elastic = 0.0
+        if d > 0.0:
+            root = math.sqrt(d)
+            elastic = law.stiffness_of(c, n, k.k_grain, k.k_wall) * d * root
+        ev.root[c] = root
+        ev.elastic[c] = elastic
+        ev.force[c] = law.eta(cs[c, CS_PHASE], ev.rate[c], k.eta_sep, k.half_width) * elastic
+
+
+@njit(cache=True, **NO_REFCOUNT)
+def evaluate_all(k, cs, x, v, off, vw, start, end, acc, inv_mass):
+    """Every contact's overlap, rate and force into start (and end, whose forces the
+    stages overwrite: an open contact's stay 0) and every grain's acceleration, from the
+    state (x, v) with the walls at (off, vw): after an event, and at a period's start,
+    where the step sequence restarts from the state alone."""
+    n = x.shape[0]
+    for c in range(n + 1):
+        d, rate = law.overlap(c, n, x, v, k.radius, k.diameter, k.x_left0 + off, k.x_right0 + off, vw)
+        root = 0.0
+        elastic = 0.0
+        force = 0.0
+        if cs[c, CS_PHASE] != PHASE_OPEN and d > 0.0:
+            root = math.sqrt(d)
+            elastic = law.stiffness_of(c, n, k.k_grain, k.k_wall) * d * root
+            force = law.eta(cs[c, CS_PHASE], rate, k.eta_sep, k.half_width) * elastic
+        for ev in (start, end):
+            ev.overlap[c] = d
+            ev.rate[c] = rate
+            ev.root[c] = root
+            ev.elastic[c] = elastic
+            ev.force[c] = force
+    for i in range(n):
+        acc[i] = (start.force[i] - start.force[i + 1]) * inv_mass + k.gravity
+
+
+@njit(cache=True, inline="always")
+def keep_end(cl, start, end):
+    """The step's end becomes the next step's start: overlaps and rates of the watched
+    contacts, roots and forces of the closed ones."""
+    for j in range(cl.sizes[SZ_WATCHED]):
+        c = cl.watched[j]
+        start.overlap[c] = end.overlap[c]
+        start.rate[c] = end.rate[c]
+    for j in range(cl.sizes[SZ_CLOSED]):
+        c = cl.closed[j]
+        start.root[c] = end.root[c]
+        start.elastic[c] = end.elastic[c]
+        start.force[c] = end.force[c]
