@@ -20,13 +20,10 @@ Prints per case both times and their ratio (this checkout over the other).
 from __future__ import annotations
 
 import argparse
-import os
-import subprocess
-import sys
 import time
 from pathlib import Path
 
-from checkout import ROOT, imported_from, worktree
+from checkout import imported_from, serve, take_turns
 
 PAPER = {"drive": {"Gamma": 20.0}, "tube": {"phi": 0.5}, "grains": {"N": 5}}
 CASES = {
@@ -46,53 +43,27 @@ CASES = {
 
 
 def worker(names: list[str]) -> None:
-    """Warm up every case, say so, then time one run per case name read from stdin."""
+    """Warm up every case, then time one run per case name read from stdin."""
     from granpipe.scene import Scene
     from granpipe.simulate import run_kernel
 
     scenes = {name: Scene.from_dict(CASES[name]) for name in names}
     for scene in scenes.values():
         run_kernel(scene, progress=False)
-    print("ready", flush=True)
-    for line in sys.stdin:
+
+    def run_case(name: str) -> dict:
         start = time.process_time()
-        run_kernel(scenes[line.strip()], progress=False)
-        print(time.process_time() - start, flush=True)
+        run_kernel(scenes[name], progress=False)
+        return {"cpu_s": time.process_time() - start}
 
-
-def _start(src: Path, names: list[str]) -> subprocess.Popen:
-    args = [sys.executable, str(Path(__file__).resolve()), "--worker", "--expect-src", str(src)]
-    for name in names:
-        args += ["--case", name]
-    proc = subprocess.Popen(args, env=dict(os.environ, PYTHONPATH=str(src)), stdin=subprocess.PIPE,
-                            stdout=subprocess.PIPE, text=True)
-    return proc
-
-
-def _time(proc: subprocess.Popen, name: str) -> float:
-    proc.stdin.write(name + "\n")
-    proc.stdin.flush()
-    return float(proc.stdout.readline())
+    serve(run_case)
 
 
 def compare(rev: str, names: list[str], rounds: int) -> dict[str, tuple[float, float]]:
     """{case: (fastest CPU time at rev, fastest here) [s]}."""
-    with worktree(rev) as tree:
-        procs = {"other": _start(tree / "src", names), "this": _start(ROOT / "src", names)}
-        try:
-            for proc in procs.values():
-                if proc.stdout.readline().strip() != "ready":
-                    raise SystemExit("a worker failed to start")
-            best = {(who, name): float("inf") for who in procs for name in names}
-            for r in range(rounds):
-                for name in names:
-                    for who in (("other", "this") if r % 2 == 0 else ("this", "other")):
-                        best[who, name] = min(best[who, name], _time(procs[who], name))
-        finally:
-            for proc in procs.values():
-                proc.stdin.close()
-                proc.wait()
-    return {name: (best["other", name], best["this", name]) for name in names}
+    results = take_turns(rev, Path(__file__).resolve(), names, rounds, [a for n in names for a in ("--case", n)])
+    return {name: tuple(min(r["cpu_s"] for r in results[who, name]) for who in ("other", "this"))
+            for name in names}
 
 
 def main() -> None:
