@@ -1,0 +1,121 @@
+"""Kernel cost per point: CPU time, steps, events and ns per step for a fixed set of points.
+
+Points: N = 2, 5, 10 at f = 25 and 50 Hz, phi = 0.5, each at a low Gamma
+(``LOW_GAMMA``, where the chains tried settle in no resonant state) and a high
+one (``HIGH_GAMMA``, resonant), at contact_steps 32 and 128; event
+integrator, 1000 periods, the first 500 transient, energy and impacts
+recorded, no episodes: the pipeline's runs. The ``n`` column is the state
+the run ended in (granpipe.analysis.summarize_run's final_state_n_resonant,
+-1 still in its transient; a run at a high Gamma may settle in any of the
+coexisting states, and the cost follows the state).
+
+With ``--against REV`` the same points also run in a checkout of REV (a
+temporary worktree, benchmarks/checkout.py): one warm worker per version,
+the two taking turns point by point ``--rounds`` times, the fastest CPU
+time of each counting, and both appear side by side with their ratio.
+
+    python benchmarks/bench_points.py [--against REV] [--rounds 2] [--periods 1000]
+        [--contact-steps 32 128] [--point N10-f25-G25 ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from checkout import imported_from, serve, take_turns
+
+LOW_GAMMA = 8.0
+HIGH_GAMMA = 25.0
+
+
+def points(contact_steps: list[int]) -> dict[str, tuple[int, float, float, int]]:
+    """name -> (N, f [Hz], Gamma, contact_steps)."""
+    out = {}
+    for steps in contact_steps:
+        for f in (25.0, 50.0):
+            for n in (2, 5, 10):
+                for gamma in (LOW_GAMMA, HIGH_GAMMA):
+                    out[f"N{n}-f{f:g}-G{gamma:g}-cs{steps}"] = (n, f, gamma, steps)
+    return out
+
+
+def scene_of(point: tuple[int, float, float, int], periods: int):
+    from granpipe.scene import Scene
+
+    n, f, gamma, steps = point
+    return Scene.from_dict({
+        "drive": {"Gamma": gamma, "frequency_Hz": f}, "grains": {"N": n}, "tube": {"phi": 0.5},
+        "integration": {"integrator": "event", "contact_steps": steps, "periods": periods,
+                        "transient_periods": periods // 2},
+        "observables": {"energy": True, "impacts": True, "episodes": False}})
+
+
+def worker(names: list[str], periods: int) -> None:
+    """Compile, then run and time one point per name read from stdin."""
+    from granpipe.analysis import summarize_run
+    from granpipe.kernels import layout as L
+    from granpipe.simulate import run_kernel, to_dataset
+
+    all_points = points(sorted({int(name.rsplit("cs", 1)[1]) for name in names}))
+    scenes = {name: scene_of(all_points[name], periods) for name in names}
+    for scene in {s.integration.contact_steps: s for s in scenes.values()}.values():
+        run_kernel(scene.replace(integration={"periods": 2, "transient_periods": 0}), progress=False)
+
+    def run_case(name: str) -> dict:
+        start = time.process_time()
+        run, wall_s = run_kernel(scenes[name], progress=False)
+        cpu_s = time.process_time() - start
+        summary = summarize_run(to_dataset(scenes[name], run, wall_s), window=(periods // 2, periods),
+                                energy_window=(periods * 9 // 10, periods))
+        return {"cpu_s": cpu_s, "steps": int(run.state.counters[L.SC_STEP]),
+                "events": int(run.state.counters[L.SC_EVENTS]),
+                "n": int(summary["final_state_n_resonant"])}
+
+    serve(run_case)
+
+
+def _fastest(rounds: list[dict]) -> dict:
+    return min(rounds, key=lambda r: r["cpu_s"])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--against", help="also run the points at this commit, side by side")
+    parser.add_argument("--rounds", type=int, default=2, help="runs of each point, the fastest counts")
+    parser.add_argument("--periods", type=int, default=1000)
+    parser.add_argument("--contact-steps", type=int, nargs="+", default=[32, 128])
+    parser.add_argument("--point", action="append", help="only this point (repeatable), e.g. N10-f25-G25-cs32")
+    parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--expect-src", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    names = args.point or list(points(args.contact_steps))
+    if args.worker:
+        imported_from(args.expect_src)
+        worker(names, args.periods)
+        return
+    worker_args = ["--periods", str(args.periods)] + [a for name in names for a in ("--point", name)]
+    results = take_turns(args.against, Path(__file__).resolve(), names, args.rounds, worker_args)
+    print(f"event integrator, {args.periods} periods a point ({args.periods // 2} transient), "
+          f"fastest CPU time of {args.rounds}")
+    header = f"{'point':<18} {'CPU s':>7} {'steps':>9} {'events':>8} {'ns/step':>7} {'n':>3}"
+    if args.against:
+        print(f"{'':<18} {args.against:>37}  |  {'this checkout':>37}  | this / {args.against}")
+        print(header + "  |" + header[18:] + "  | CPU time")
+    else:
+        print(header)
+    for name in names:
+        line = f"{name:<18}"
+        for who in (("other", "this") if args.against else ("this",)):
+            r = _fastest(results[who, name])
+            line += (f" {r['cpu_s']:7.3f} {r['steps']:9d} {r['events']:8d} {r['cpu_s'] / max(r['steps'], 1) * 1e9:7.0f}"
+                     f" {r['n']:3d}" + ("  |" if args.against else ""))
+        if args.against:
+            ratio = _fastest(results["this", name])["cpu_s"] / _fastest(results["other", name])["cpu_s"]
+            line += f" {ratio:.3f}"
+        print(line)
+
+
+if __name__ == "__main__":
+    main()
