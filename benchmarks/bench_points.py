@@ -1,13 +1,14 @@
 """Kernel cost per point: CPU time, steps, events and ns per step for a fixed set of points.
 
-Points: N = 2, 5, 10 at f = 25 and 50 Hz, phi = 0.5, each at a low Gamma
-(``LOW_GAMMA``, where the chains tried settle in no resonant state) and a high
-one (``HIGH_GAMMA``, resonant), at contact_steps 32 and 128; event
-integrator, 1000 periods, the first 500 transient, energy and impacts
-recorded, no episodes: the pipeline's runs. The ``n`` column is the state
-the run ended in (granpipe.analysis.summarize_run's final_state_n_resonant,
--1 still in its transient; a run at a high Gamma may settle in any of the
-coexisting states, and the cost follows the state).
+Points: N = 2, 5, 10 at f = 25 and 50 Hz, phi = 0.5, each at two Gammas
+(``GAMMAS``: one where the paper's start ended in no resonant state, n = 0,
+and one where it locked, at contact_steps 32 on the commit that added this
+script), at contact_steps 32 and 128; event integrator from the paper's
+start, 1000 periods, the first 500 transient, energy and impacts recorded,
+no episodes: the pipeline's runs. The ``n`` column is the state the run
+ended in (granpipe.analysis.summarize_run's final_state_n_resonant, -1 still
+in its transient): the chain is multistable and chaotic, so another version
+or setting may end in another state, and the cost follows the state.
 
 With ``--against REV`` the same points also run in a checkout of REV (a
 temporary worktree, benchmarks/checkout.py): one warm worker per version,
@@ -26,8 +27,9 @@ from pathlib import Path
 
 from checkout import imported_from, serve, take_turns
 
-LOW_GAMMA = 8.0
-HIGH_GAMMA = 25.0
+GAMMAS = {(2, 25.0): (25.0, 8.0), (2, 50.0): (25.0, 8.0), (5, 25.0): (3.0, 25.0), (5, 50.0): (8.0, 25.0),
+          (10, 25.0): (8.0, 25.0), (10, 50.0): (25.0, 50.0)}
+"""(N, f [Hz]) -> (Gamma not resonant, Gamma resonant), as found from the paper's start."""
 
 
 def points(contact_steps: list[int]) -> dict[str, tuple[int, float, float, int]]:
@@ -36,7 +38,7 @@ def points(contact_steps: list[int]) -> dict[str, tuple[int, float, float, int]]
     for steps in contact_steps:
         for f in (25.0, 50.0):
             for n in (2, 5, 10):
-                for gamma in (LOW_GAMMA, HIGH_GAMMA):
+                for gamma in GAMMAS[n, f]:
                     out[f"N{n}-f{f:g}-G{gamma:g}-cs{steps}"] = (n, f, gamma, steps)
     return out
 
