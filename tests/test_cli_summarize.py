@@ -54,9 +54,15 @@ def test_locked_run_prints_its_one_state(locked, capsys):
     status, out, err = _summarize(capsys, locked)
     assert status == 0 and err == ""
     rows = [line.split() for line in out.splitlines() if line.lstrip().startswith("[")]
+    # how many periods the touching start takes to lock is a chaotic transient's
+    # length, which round-off in the kernel changes (0 or 9 periods here): a
+    # transient row may come first, and the locked state holds to the end
+    if len(rows) == 2:
+        assert rows[0][2:4] == ["-", "transient"] and rows[1][0] == "[" + rows[0][1].rstrip(")") + ","
+        rows = rows[1:]
     assert len(rows) == 1
     start, end, n, mode, e_ratio = rows[0][:5]
-    assert (start, end, n, mode) == ("[0,", "30)", "5", "CRM")
+    assert (end, n, mode) == ("30)", "5", "CRM") and int(start.strip("[,")) <= 10
     assert float(e_ratio) == pytest.approx(5.0, rel=0.05)  # master equation: E_t = n E_1
     assert "switches: none" in out
     assert "window [15, 30)" in out and "energy window [27, 30)" in out  # second half, last tenth
