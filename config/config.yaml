@@ -162,6 +162,27 @@ accuracy:
     min_state_periods: 100
     bootstrap: 500
 
+# Animations (granpipe.workflow.animations): a GIF of each state of a study
+# from its recorded trajectory, and one of a state switch. GIF, because
+# Snakemake's report shows a GIF in every browser (inside a small page of its
+# own, granpipe.report.clip_page) where an MP4's H.264 needs codecs that not
+# every browser build has. The switch is the first one of the first run of
+# the switch study that has one (granpipe.clips); that study records no
+# trajectory, so the clip's rule simulates that run again with a trajectory
+# window around the switch.
+animations:
+  states:
+    study: fig2_positions
+    periods: [997, 1000]      # inside the study's trajectory window
+  switch:
+    study: coexistence
+    periods_before: 2
+    periods_after: 3
+    trajectory_interval_s: 1.0e-4
+  speed: 1.0                  # drive periods per second of video
+  fps: 12
+  size: [480, 270]            # pixels: a clip of 3-5 periods stays at a few hundred kB
+
 # Presentation options of each figure (restyling reruns only that figure).
 figures:
   fig2_positions:

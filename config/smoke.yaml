@@ -80,6 +80,19 @@ accuracy:            # two settings per integrator, a few periods
     min_state_periods: 5
     bootstrap: 20
 
+animations:
+  states:
+    study: fig2_positions
+    periods: [38, 40]
+  switch:
+    study: coexistence
+    periods_before: 1
+    periods_after: 1
+    trajectory_interval_s: 2.0e-4
+  speed: 1.0
+  fps: 8
+  size: [320, 180]
+
 figures:
   fig2_positions:
     periods: [38, 40]

@@ -4,7 +4,8 @@ description: >-
   scene section is checked key by key by granpipe.scene.Scene.from_dict.
 type: object
 additionalProperties: false
-required: [scene, analysis, replicas, states, batching, studies, accuracy, figures, resources]
+required: [scene, analysis, replicas, states, batching, studies, accuracy, animations, figures,
+           resources]
 
 $defs:
   period_window:
@@ -225,6 +226,38 @@ properties:
           verlet_periods: {type: integer, minimum: 1, description: periods of each Verlet run}
           verlet_transient_periods: {type: integer, minimum: 0}
           reference_contact_steps: {type: integer, minimum: 1, description: the reference event run}
+  animations:
+    description: the clips of granpipe.workflow.animations
+    type: object
+    additionalProperties: false
+    required: [states, switch, speed, fps, size]
+    properties:
+      states:
+        description: a clip of each point of a study, from its recorded trajectory
+        type: object
+        additionalProperties: false
+        required: [study, periods]
+        properties:
+          study: {type: string, description: a study whose points record a trajectory window}
+          periods: {$ref: "#/$defs/period_window", description: "[first, last] periods of each clip"}
+      switch:
+        description: a clip of a state switch among a study's runs, simulated again around it
+        type: object
+        additionalProperties: false
+        required: [study, periods_before, periods_after, trajectory_interval_s]
+        properties:
+          study: {type: string}
+          periods_before: {type: number, minimum: 0, description: "[periods] before the switch"}
+          periods_after: {type: number, minimum: 0, description: "[periods] after the switch"}
+          trajectory_interval_s: {type: number, exclusiveMinimum: 0, description: "[s] between samples"}
+      speed: {type: number, minimum: 1.0e-3, maximum: 1.0e+3, description: "drive periods per second of video"}
+      fps: {type: number, minimum: 1, maximum: 50, description: "frames per second (a GIF: at most 50)"}
+      size:
+        description: "[width, height] pixels, each even (granpipe.animation.SIZE_RANGE_PX)"
+        type: array
+        items: {type: integer, minimum: 160, maximum: 3840, multipleOf: 2}
+        minItems: 2
+        maxItems: 2
   figures:
     type: object
     additionalProperties: false

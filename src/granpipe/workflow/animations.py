@@ -1,0 +1,62 @@
+"""Which animations the workflow renders, from the config's ``animations``
+section: names, files and the checks made at parse time.
+
+* one clip of each point of ``animations.states.study`` (Fig. 2's states),
+  from replica 0's recorded trajectory over ``animations.states.periods``;
+* one clip of a state switch among the runs of ``animations.switch.study``
+  (granpipe.clips), re-simulated with a trajectory around the switch.
+
+Files (each clip a GIF, the page that shows it in the report, and its
+caption's numbers):
+
+===========================================  ==================================
+results/animations/<study>_G<Gamma>.gif      a state of the states study
+results/animations/switch.gif                the switch
+results/animations/<clip>.html               the page of a clip (report)
+results/animations/<clip>.rst                its caption's numbers
+results/animations/switch.json               the switch chosen, and how the
+                                             re-simulation matches the original
+===========================================  ==================================
+"""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+from granpipe.workflow.config import ConfigError
+from granpipe.workflow.plan import Plan, Point
+
+FOLDER = "results/animations"
+SWITCH_CLIP = "switch"
+
+
+def state_clips(plan: Plan, animations: Mapping) -> dict[str, Point]:
+    """{clip name: point} for the states study, in the study's order."""
+    study = animations["states"]["study"]
+    return {f"{study}_G{point.Gamma:g}": point for point in plan.study_points[study]}
+
+
+def clip_names(plan: Plan, animations: Mapping) -> list[str]:
+    return [*state_clips(plan, animations), SWITCH_CLIP]
+
+
+def targets(plan: Plan, animations: Mapping) -> list[str]:
+    """Every clip, its page and its caption numbers."""
+    return [f"{FOLDER}/{name}.{ext}" for name in clip_names(plan, animations) for ext in ("gif", "html", "rst")]
+
+
+def check_animations(config: Mapping, plan: Plan) -> None:
+    """The studies exist and the states' window lies in what their study records."""
+    animations = config["animations"]
+    for part in ("states", "switch"):
+        study = animations[part]["study"]
+        if study not in plan.study_points:
+            raise ConfigError(f"animations.{part}.study = {study!r}: not a study of the config "
+                              f"({', '.join(sorted(plan.study_points))})")
+    study = animations["states"]["study"]
+    first, last = animations["states"]["periods"]
+    recorded = config["studies"][study].get("observables", {}).get("trajectory_windows", [])
+    if not any(a <= first < last <= b for a, b in recorded):
+        raise ConfigError(f"animations.states.periods = [{first:g}, {last:g}]: must lie inside a "
+                          f"trajectory window of studies.{study}.observables.trajectory_windows "
+                          f"({recorded or 'none recorded'}), with first < last")
