@@ -19,6 +19,8 @@ include: "workflow/rules/simulate.smk"
 include: "workflow/rules/analyse.smk"
 include: "workflow/rules/accuracy.smk"
 include: "workflow/rules/figures.smk"
+include: "workflow/rules/report.smk"
+include: "workflow/rules/animate.smk"
 
 
 # A real run only (never -n, --lint, --report, nor a cluster job's own parse).
@@ -30,3 +32,4 @@ rule all:
     default_target: True
     input:
         checked(PLAN.targets()),
+        animation_targets(PLAN, config["animations"]),

@@ -8,6 +8,7 @@ rule fig2_positions:
         runs=checked(study_batches("runs", "fig2_positions")),
         summaries=checked(study_batches("summaries", "fig2_positions")),
         style="matplotlibrc",
+        caption="results/captions/fig2_positions.rst",
     output:
         pdf="results/figures/fig2_positions.pdf",
         png=report(
@@ -39,6 +40,7 @@ rule fig3_phase:
         sweep=checked("results/sweeps/fig3_phase.nc"),
         fit=checked("results/sweeps/fig3_phase_fit.nc"),
         style="matplotlibrc",
+        caption="results/captions/fig3_phase.rst",
     output:
         pdf="results/figures/fig3_phase.pdf",
         png=report(
@@ -67,6 +69,7 @@ rule fig4_collisions:
     input:
         runs=checked(study_batches("runs", "fig4_collisions")),
         style="matplotlibrc",
+        caption="results/captions/fig4_collisions.rst",
     output:
         pdf="results/figures/fig4_collisions.pdf",
         png=report(
@@ -97,6 +100,7 @@ rule fig5_energy:
         sweep=checked("results/sweeps/fig5_energy.nc"),
         states=checked("results/sweeps/coexistence_states.nc"),
         style="matplotlibrc",
+        caption="results/captions/fig5_energy.rst",
     output:
         pdf="results/figures/fig5_energy.pdf",
         png=report(
@@ -125,6 +129,7 @@ rule fig6_phase_diagram_phi:
     input:
         states=checked("results/sweeps/fig6_phase_diagram_phi_states.nc"),
         style="matplotlibrc",
+        caption="results/captions/fig6_phase_diagram_phi.rst",
     output:
         pdf="results/figures/fig6_phase_diagram_phi.pdf",
         png=report(
@@ -153,6 +158,7 @@ rule fig7_phase_diagram_N:
     input:
         states=checked("results/sweeps/fig7_phase_diagram_N_states.nc"),
         style="matplotlibrc",
+        caption="results/captions/fig7_phase_diagram_N.rst",
     output:
         pdf="results/figures/fig7_phase_diagram_N.pdf",
         png=report(
@@ -181,6 +187,7 @@ rule fig8_accuracy_cost:
     input:
         ladder=checked("results/accuracy/fig8_accuracy_cost.nc"),
         style="matplotlibrc",
+        caption="results/captions/fig8_accuracy_cost.rst",
     output:
         pdf="results/figures/fig8_accuracy_cost.pdf",
         png=report(
@@ -209,6 +216,7 @@ rule fig9_hysteresis:
     input:
         states=checked("results/sweeps/coexistence_states.nc"),
         style="matplotlibrc",
+        caption="results/captions/fig9_hysteresis.rst",
     output:
         pdf="results/figures/fig9_hysteresis.pdf",
         png=report(

@@ -1,0 +1,257 @@
+"""The numbers of the Snakemake report's captions, from the results on disk.
+
+Each figure's caption (workflow/report/<figure>.rst) is static text that
+includes a fragment made by the ``caption`` rule, results/captions/<figure>.rst,
+with docutils' ``include`` directive (Snakemake renders a caption with Jinja2
+and then as reStructuredText, from the project folder). The fragment states
+the figure's numbers, computed here from the datasets the figure is drawn
+from, so that a caption never quotes a number the results do not hold.
+
+================  =====================================================  =========================
+figure            numbers                                                read from
+================  =====================================================  =========================
+fig2_positions    each panel's state: n, mode, E_t / E_1, switches       the runs' summaries
+fig3_phase        the linear fit per wall with standard errors           results/sweeps/fig3_phase_fit.nc
+fig4_collisions   contact durations measured and in closed form          the run's summary
+fig5_energy       the master equation's agreement, per point and state   fig5 sweep, coexistence states
+fig6, fig7        points, modes found, coexistence, unresolved starts    the study's state table
+fig8_accuracy     each setting's errors and cost                         results/accuracy/...nc
+fig9_hysteresis   the sweeps' modes in order, coexistence ranges,        coexistence states
+                  mode I, where the paper's start is in a minority       (granpipe.analysis.answer)
+================  =====================================================  =========================
+
+:func:`clip_page` writes the page that shows a clip (a GIF) in the report:
+Snakemake's report shows PNG, SVG, JPEG, HTML and PDF results in place and
+offers anything else as a download, so each clip is embedded in a small HTML
+page of its own.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import math
+import os
+from pathlib import Path
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+import xarray as xr
+
+from granpipe import run_states
+from granpipe.analysis import answer
+from granpipe.analysis.phase import WALLS
+from granpipe.tempfiles import temporary_path
+
+ROMAN = ("0", "I", "II", "III", "IV", "V", "VI", "VII", "VIII", "IX", "X")
+
+
+def number(value: float, digits: int = 3) -> str:
+    """``value`` to ``digits`` significant digits; 'n/a' for NaN or None."""
+    if value is None or not math.isfinite(float(value)):
+        return "n/a"
+    return f"{float(value):.{digits}g}"
+
+
+def mode_name(n: int) -> str:
+    return ROMAN[n] if 0 <= n < len(ROMAN) else str(n)
+
+
+def bullets(lines: Sequence[str]) -> str:
+    return "\n".join(f"- {line}" for line in lines) + "\n"
+
+
+def write_text(path: str | Path, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically (a temporary file, then a rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = temporary_path(path)
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
+def state_line(summary: xr.Dataset) -> str:
+    """A run's state at the end of its analysis window, as one caption phrase."""
+    rows = run_states.state_rows(summary)
+    final = rows[int(summary["window_final_state"])]
+    w0, w1 = (int(p) for p in summary.attrs["analysis_window"])
+    text = (f"Gamma = {float(summary.attrs['Gamma']):g}: {final.label()}, E_t / E_1 = "
+            f"{number(final.E_t_over_E1)}, impact phase {number(final.mean_impact_phase[0])} (left) and "
+            f"{number(final.mean_impact_phase[1])} (right)")
+    pairs = run_states.switches(rows)
+    if bool(summary["window_spans_switch"]):
+        text += f"; the window [{w0}, {w1}) spans a switch, this state since period {final.start}"
+    elif pairs:
+        text += f"; {len(pairs)} switch(es) before the window"
+    return text
+
+
+def fig2_numbers(*summaries: xr.Dataset) -> str:
+    return "Each panel's state (E_1: the master equation's energy of one resonant grain):\n\n" + bullets(
+        [state_line(s) for s in sorted(summaries, key=lambda s: float(s.attrs["Gamma"]))])
+
+
+def fig3_numbers(fit: xr.Dataset) -> str:
+    lines = []
+    for wall in WALLS:
+        one = fit.sel(wall=wall).squeeze()
+        lines.append(
+            f"{wall} wall: theta_c = ({number(one['phase_fit_intercept'], 4)} +- "
+            f"{number(one['phase_fit_intercept_stderr'], 2)}) + ({number(one['phase_fit_slope'], 4)} +- "
+            f"{number(one['phase_fit_slope_stderr'], 2)}) Gamma, from {int(one['phase_fit_points'])} locked "
+            f"points with Gamma in [{number(one['phase_fit_Gamma_min'])}, {number(one['phase_fit_Gamma_max'])}]")
+    return "The linear fits (periods; +-: one standard error):\n\n" + bullets(lines)
+
+
+def fig4_numbers(summary: xr.Dataset) -> str:
+    lines = []
+    for kind in summary["contact_kind"].values:
+        one = summary.sel(contact_kind=kind)
+        lines.append(
+            f"{str(kind).replace('_', '-')} contacts: median duration {number(one['contact_duration_T'], 4)} T "
+            f"measured, {number(one['contact_duration_theory_T'], 4)} T in closed form (median ratio "
+            f"{number(one['contact_duration_ratio'], 5)}), over {int(one['contact_episodes'])} contacts of the "
+            f"analysis window at a median entry speed of {number(one['contact_entry_speed'])} m/s")
+    return f"At Gamma = {float(summary.attrs['Gamma']):g}:\n\n" + bullets(lines)
+
+
+def _ratio_stats(values: np.ndarray) -> str:
+    values = values[np.isfinite(values)]
+    if not values.size:
+        return "no resonant points"
+    within = np.mean(np.abs(values - 1.0) <= answer.MASTER_TOLERANCE)
+    return (f"E_t / (n E_1) = {number(values.mean(), 4)} on average over {values.size}, from "
+            f"{number(values.min(), 4)} to {number(values.max(), 4)}; {100 * within:.0f} % within "
+            f"{100 * answer.MASTER_TOLERANCE:g} % of 1")
+
+
+def fig5_numbers(sweep: xr.Dataset, states: xr.Dataset) -> str:
+    lines = []
+    ratio = sweep["final_state_E_t_over_nE1"] if "final_state_E_t_over_nE1" in sweep else sweep["E_t_over_nE1"]
+    for n_grains in sweep["N"].values:
+        lines.append(f"paper's protocol, N = {int(n_grains)}: "
+                     + _ratio_stats(ratio.sel(N=n_grains).values.ravel()))
+    master = answer.master_equation_per_state(states)
+    if master["states"]:
+        lines.append(
+            f"every state the replicas and sweeps found with n > 0 ({master['states']} state-points): "
+            f"E_t / (n E_1) = {number(master['mean'], 4)} +- {number(master['std'], 2)} (s.d.), from "
+            f"{number(master['min'], 4)} to {number(master['max'], 4)}; "
+            f"{100 * master['within_tolerance']:.0f} % within {100 * master['tolerance']:g} % of 1")
+    return "The master equation against the measured energies:\n\n" + bullets(lines)
+
+
+def _states_lines(states: xr.Dataset, over: str) -> list[str]:
+    lines = []
+    n_of = states["attractor_n_resonant"].values
+    for value in states[over].values:
+        one = states.sel({over: value})
+        found = np.nan_to_num(one["attractor_found"].values).astype(bool)   # (..., attractor)
+        points = int(np.isfinite(one["replicas"].values).sum())
+        several = int((np.nan_to_num(one["states_found"].values) > 1).sum())
+        modes = sorted({int(n_of[k]) for k in np.flatnonzero(found.reshape(-1, found.shape[-1]).any(axis=0))})
+        unresolved = np.nanmean(one["unresolved_fraction"].values)
+        lines.append(f"{over} = {value:g}: {points} points; n found: "
+                     f"{', '.join(mode_name(n) for n in modes) or 'none'}; two or more states at "
+                     f"{several} points; {100 * unresolved:.0f} % of the starts unresolved")
+    return lines
+
+
+def phase_diagram_numbers(states: xr.Dataset, over: str) -> str:
+    replicas = int(np.nanmax(states["replicas"].values))
+    return f"From {replicas} starts a point:\n\n" + bullets(_states_lines(states, over))
+
+
+def fig8_numbers(ladder: xr.Dataset) -> str:
+    lines = []
+    for s in ladder["steady_setting"].values:
+        one = ladder.sel(steady_setting=s)
+        setting = (f"Verlet dt = {number(one['steady_dt'])} s" if str(one["steady_integrator"].values) == "verlet"
+                   else f"event, {int(one['steady_contact_steps'])} steps")
+        lines.append(
+            f"{setting}: E_t error {number(one['steady_energy_error'], 2)} "
+            f"[{number(one['steady_energy_error_low'], 2)}, {number(one['steady_energy_error_high'], 2)}], "
+            f"phase error {number(one['steady_phase_error'], 2)}, state-fraction distance "
+            f"{number(one['steady_fraction_distance'], 2)} (unresolvable below "
+            f"{number(one['steady_fraction_distance_null'], 2)}), {int(one['steady_replicas'])} starts, "
+            f"{number(one['steady_wall_clock'], 2)} s a run")
+    worst = ladder["collision_duration_error"].max("collision_case")
+    for s in ladder["collision_setting"].values:
+        one = ladder.sel(collision_setting=s)
+        setting = (f"Verlet dt = {number(one['collision_dt'])} s"
+                   if str(one["collision_integrator"].values) == "verlet"
+                   else f"event, {int(one['collision_contact_steps'])} steps")
+        lines.append(f"single collision, {setting}: worst duration error {number(worst.sel(collision_setting=s), 2)}")
+    return (f"Steady state at Gamma = {ladder.attrs['Gamma']:g}, N = {ladder.attrs['N']}, against "
+            f"{ladder.attrs['reference_contact_steps']} event steps (95 % bootstrap intervals):\n\n" + bullets(lines))
+
+
+def _ranges(runs: Sequence[Mapping]) -> str:
+    return ", ".join(f"{mode_name(r['n'])} ({r['Gamma_from']:g}-{r['Gamma_to']:g})" for r in runs) or "none resolved"
+
+
+def fig9_numbers(states: xr.Dataset) -> str:
+    result = answer.answer(states)
+    lines = []
+    for n_grains, one in result["per_N"].items():
+        coexist = "; ".join(
+            f"Gamma {c['Gamma_from']:g}-{c['Gamma_to']:g}: "
+            + ", ".join(f"{label} {100 * share:.0f} %" for label, share in c["states"].items())
+            for c in one["coexistence"]) or "nowhere"
+        mode_one = one["mode_one"]["found_at_Gamma"]
+        minority = ", ".join(f"{m['Gamma']:g} (n = {m['n']}, {100 * m['fraction']:.0f} %)"
+                             for m in one["paper_minority"]) or "nowhere"
+        lines.append(
+            f"N = {n_grains}: up sweep {_ranges(one['up_sweep'])}; down sweep {_ranges(one['down_sweep'])}; "
+            f"two or more states at {coexist}; mode I "
+            f"{'found at Gamma ' + ', '.join(f'{g:g}' for g in mode_one) if mode_one else 'never found'}; "
+            f"the paper's start lands in a minority state at Gamma {minority}")
+    return (f"The sweeps and the replicas ({result['replicas']} starts a point; phi = {result['phi']:g}, "
+            f"f = {result['f']:g} Hz), granpipe.analysis.answer:\n\n" + bullets(lines))
+
+
+def state_clip_numbers(summary: xr.Dataset, periods: Sequence[float]) -> str:
+    return (f"Periods {periods[0]:g} to {periods[1]:g} of the paper's protocol at "
+            f"{state_line(summary)}.\n")
+
+
+def switch_clip_numbers(choice: Mapping, comparison: Mapping, window: Sequence[float]) -> str:
+    what = {"switch": "the first switch between steady states",
+            "transient end": "no run of the study switches: the end of its longest start-up transient",
+            "no switch": "no run of the study switches or has a start-up transient in its recorded periods: "
+                         "the first of them"}[choice["kind"]]
+    same = ("the same impact counts in every period of the clip" if comparison["clip_impact_counts_equal"]
+            else "impact counts that differ from the original's in the clip")
+    return (f"{what}: {choice['from_state']} -> {choice['to_state']} at period {choice['period']} of "
+            f"``{choice['run']}``; the clip shows periods {window[0]:g} to {window[1]:g}. The run was simulated "
+            f"again with a trajectory window: bit-identical to the original in every per-period variable "
+            f"before period {comparison['identical_before']}, then within a relative "
+            f"{number(comparison['clip_energy_max_relative_deviation'], 2)} in the energies, with {same} "
+            f"(granpipe.clips says why the trajectory's samples perturb the rounding).\n")
+
+
+FIGURE_NUMBERS: dict[str, Callable[..., str]] = {
+    "fig2_positions": fig2_numbers,
+    "fig3_phase": fig3_numbers,
+    "fig4_collisions": fig4_numbers,
+    "fig5_energy": fig5_numbers,
+    "fig6_phase_diagram_phi": lambda states: phase_diagram_numbers(states, "phi"),
+    "fig7_phase_diagram_N": lambda states: phase_diagram_numbers(states, "f"),
+    "fig8_accuracy_cost": fig8_numbers,
+    "fig9_hysteresis": fig9_numbers,
+}
+"""figure -> its numbers, a function of the datasets the caption rule passes in order."""
+
+
+def clip_page(gif: str | Path, title: str, text: str) -> str:
+    """A self-contained HTML page showing the GIF at ``gif``, with a title and a caption."""
+    data = base64.b64encode(Path(gif).read_bytes()).decode("ascii")
+    return (f'<!DOCTYPE html>\n<html><head><meta charset="utf-8"><title>{html.escape(title)}</title></head>\n'
+            f'<body style="font-family: sans-serif; margin: 1em">\n<h3>{html.escape(title)}</h3>\n'
+            f'<img alt="{html.escape(title)}" style="max-width: 100%" src="data:image/gif;base64,{data}">\n'
+            f"<p>{html.escape(text)}</p>\n</body></html>\n")
