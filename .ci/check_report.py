@@ -1,6 +1,7 @@
 """Check a Snakemake report in a real headless browser: it loads and shows every figure and animation.
 
     python .ci/check_report.py results/report.html [--configfile config/smoke.yaml] [--chromium chromium]
+        [--screenshot docs/report.png [--show CATEGORY SUBCATEGORY PATH]]
 
 The report is one HTML file whose JavaScript (React) builds the page from
 data embedded in it; the figures are not in the page until a user opens
@@ -38,21 +39,9 @@ CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-back
                   # timers run in virtual time, so the clicks below take no wall time
                   "--virtual-time-budget=60000"]
 
-# Added before </body>. Writes {result path: width of its decoded image (0: none)} into #granpipe-check.
-USER = """<script>
-window.addEventListener("load", function () {
+# Browser-side helpers of both scripts below: a user's clicks through the report's menu.
+NAVIGATION = """
   const wait = (ms) => new Promise((done) => setTimeout(done, ms));
-  const report = {};
-  // an animation's page (HTML, shown in an iframe) embeds its GIF: decode that
-  async function pageImageWidth(src) {
-    const page = new DOMParser().parseFromString(await (await fetch(src)).text(), "text/html");
-    const inner = page.querySelector("img");
-    if (!inner) return 0;
-    const img = new Image();
-    img.src = inner.getAttribute("src");
-    try { await img.decode(); } catch (err) { return 0; }
-    return img.naturalWidth;
-  }
   const link = (text) => [...document.querySelectorAll("#app a")].find((a) => a.textContent.trim() === text);
   async function open(text) {
     const a = link(text);
@@ -62,6 +51,22 @@ window.addEventListener("load", function () {
   async function home() {  // the breadcrumbs' first entry leads back to the menu
     const a = document.querySelector("#app nav ol li a");
     if (a) { a.click(); await wait(500); }
+  }
+"""
+
+# Added before </body>. Writes {result path: width of its decoded image (0: none)} into
+# #granpipe-check, for every result listed in a results table.
+USER = """<script>
+window.addEventListener("load", function () {""" + NAVIGATION + """  const report = {};
+  // an animation's page (HTML, shown in an iframe) embeds its GIF: decode that
+  async function pageImageWidth(src) {
+    const page = new DOMParser().parseFromString(await (await fetch(src)).text(), "text/html");
+    const inner = page.querySelector("img");
+    if (!inner) return 0;
+    const img = new Image();
+    img.src = inner.getAttribute("src");
+    try { await img.decode(); } catch (err) { return 0; }
+    return img.naturalWidth;
   }
   async function scanTable() {
     for (const row of document.querySelectorAll("#app table tbody tr")) {
@@ -105,6 +110,23 @@ window.addEventListener("load", function () {
 });
 </script>"""
 
+# Added before </body> for --screenshot: opens one result (category, subcategory, path), as a user would.
+SHOW = """<script>
+window.addEventListener("load", function () {""" + NAVIGATION + """
+  async function show([category, subcategory, path]) {
+    await wait(1000);
+    const single = Object.keys(categories).length === 1;
+    if (!await open(single ? "Results" : category)) return;
+    if (Object.keys(categories[category]).length > 1 && !await open(subcategory)) return;
+    const row = [...document.querySelectorAll("#app table tbody tr")].find(
+      (r) => r.querySelector("td").textContent.trim() === path);
+    const view = row && row.querySelector("a[iconname='eye']");
+    if (view) view.click();
+  }
+  show(SHOWN);
+});
+</script>"""
+
 
 class Page(HTMLParser):
     """The check's JSON, {result path: decoded image width}, from the dumped DOM."""
@@ -126,17 +148,30 @@ class Page(HTMLParser):
             self.check += data
 
 
-def rendered_dom(report: Path, chromium: str) -> str:
+def run_chromium(report: Path, script: str, chromium: str, *flags: str) -> str:
+    """Load a copy of the report with ``script`` added before </body>; Chromium's stdout."""
     with tempfile.TemporaryDirectory() as folder:
         page = Path(folder) / "report.html"
         html = report.read_text()
         end = html.rindex("</body>")
-        page.write_text(html[:end] + USER + html[end:])
-        proc = subprocess.run([chromium, *CHROMIUM_FLAGS, f"--user-data-dir={folder}/profile", "--dump-dom",
+        page.write_text(html[:end] + script + html[end:])
+        proc = subprocess.run([chromium, *CHROMIUM_FLAGS, f"--user-data-dir={folder}/profile", *flags,
                                page.as_uri()], capture_output=True, text=True, timeout=300)
     if proc.returncode != 0:
         sys.exit(f"check_report: {chromium} failed ({proc.returncode}):\n{proc.stderr[-3000:]}")
     return proc.stdout
+
+
+def rendered_dom(report: Path, chromium: str) -> str:
+    return run_chromium(report, USER, chromium, "--dump-dom")
+
+
+def screenshot(report: Path, chromium: str, png: Path, shown: list[str], size: str) -> None:
+    """A PNG of the report with one result opened (``shown``: category, subcategory, path)."""
+    script = SHOW.replace("SHOWN", json.dumps(shown))
+    run_chromium(report, script, chromium, f"--screenshot={png.resolve()}", f"--window-size={size}",
+                 "--hide-scrollbars")
+    print(f"check_report: wrote {png}")
 
 
 def expected_results(configfiles: list[Path]) -> list[str]:
@@ -155,6 +190,10 @@ def main() -> None:
     parser.add_argument("--configfile", type=Path, nargs="*", default=[],
                         help="the config files the workflow ran with (over config/config.yaml)")
     parser.add_argument("--chromium", default="chromium")
+    parser.add_argument("--screenshot", type=Path, help="also write a PNG of the report showing --show")
+    parser.add_argument("--show", nargs=3, metavar=("CATEGORY", "SUBCATEGORY", "PATH"),
+                        default=["Animations", "States of Fig. 2", "results/animations/fig2_positions_G20.html"])
+    parser.add_argument("--window-size", default="1200,760", help="of the screenshot, WIDTH,HEIGHT pixels")
     args = parser.parse_args()
     expected = expected_results(args.configfile)
     page = Page()
@@ -167,6 +206,8 @@ def main() -> None:
                  f"listed but no image shown: {blank or 'none'} (listed: {sorted(shown)})")
     sizes = ", ".join(f"{Path(p).stem} {shown[p]} px" for p in expected)
     print(f"check_report: {args.report} lists and shows all {len(expected)} figures and animations ({sizes})")
+    if args.screenshot:
+        screenshot(args.report, args.chromium, args.screenshot, args.show, args.window_size)
 
 
 if __name__ == "__main__":
