@@ -20,7 +20,11 @@ include: "workflow/rules/analyse.smk"
 include: "workflow/rules/accuracy.smk"
 include: "workflow/rules/figures.smk"
 include: "workflow/rules/report.smk"
-include: "workflow/rules/animate.smk"
+
+
+if "animations" in config:
+
+    include: "workflow/rules/animate.smk"
 
 
 # A real run only (never -n, --lint, --report, nor a cluster job's own parse).
@@ -32,4 +36,4 @@ rule all:
     default_target: True
     input:
         checked(PLAN.targets()),
-        animation_targets(PLAN, config["animations"]),
+        animation_targets(PLAN, config.get("animations")),

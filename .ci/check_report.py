@@ -179,7 +179,7 @@ def expected_results(configfiles: list[Path]) -> list[str]:
     config = yaml.safe_load(Path("config/config.yaml").read_text())
     for path in configfiles:
         update_config(config, yaml.safe_load(path.read_text()))
-    clips = clip_names(Plan.from_config(config), config["animations"])
+    clips = clip_names(Plan.from_config(config), config.get("animations"))
     return ([f"results/figures/{figure}.png" for figure in FIGURES]
             + [f"{FOLDER}/{clip}.html" for clip in clips])
 

@@ -1,14 +1,14 @@
 # Stage 7: animations (granpipe.workflow.animations): a clip of each state of
 # Fig. 2's study from its recorded trajectory, and one clip of a state switch,
 # re-simulated around the switch (granpipe.clips). Each clip is a GIF and a
-# page that shows it in the report.
+# page that shows it in the report. Included where the config has an
+# animations section (Snakefile).
 from granpipe.workflow.animations import (
     FOLDER as ANIMATIONS,
     SWITCH_CLIP,
     check_animations,
     state_clips,
 )
-from granpipe.workflow.animations import targets as animation_targets
 
 try:
     check_animations(config, PLAN)

@@ -1,6 +1,7 @@
 # Stage 6: the report's numbers. Each figure's caption (workflow/report)
 # includes a fragment of numbers that granpipe.report computes from the
 # datasets the figure is drawn from, so a caption quotes only the results.
+from granpipe.workflow.animations import targets as animation_targets
 from granpipe.workflow.sources import source_hash
 
 CAPTION_DATA = {

@@ -4,8 +4,7 @@ description: >-
   scene section is checked key by key by granpipe.scene.Scene.from_dict.
 type: object
 additionalProperties: false
-required: [scene, analysis, replicas, states, batching, studies, accuracy, animations, figures,
-           resources]
+required: [scene, analysis, replicas, states, batching, studies, accuracy, figures, resources]
 
 $defs:
   period_window:
@@ -227,7 +226,7 @@ properties:
           verlet_transient_periods: {type: integer, minimum: 0}
           reference_contact_steps: {type: integer, minimum: 1, description: the reference event run}
   animations:
-    description: the clips of granpipe.workflow.animations
+    description: the clips of granpipe.workflow.animations (none without this section)
     type: object
     additionalProperties: false
     required: [states, switch, speed, fps, size]

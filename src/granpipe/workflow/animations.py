@@ -1,5 +1,6 @@
 """Which animations the workflow renders, from the config's ``animations``
-section: names, files and the checks made at parse time.
+section (optional: a config without it renders none): names, files and the
+checks made at parse time.
 
 * one clip of each point of ``animations.states.study`` (Fig. 2's states),
   from replica 0's recorded trajectory over ``animations.states.periods``;
@@ -30,24 +31,28 @@ FOLDER = "results/animations"
 SWITCH_CLIP = "switch"
 
 
-def state_clips(plan: Plan, animations: Mapping) -> dict[str, Point]:
+def state_clips(plan: Plan, animations: Mapping | None) -> dict[str, Point]:
     """{clip name: point} for the states study, in the study's order."""
+    if not animations:
+        return {}
     study = animations["states"]["study"]
     return {f"{study}_G{point.Gamma:g}": point for point in plan.study_points[study]}
 
 
-def clip_names(plan: Plan, animations: Mapping) -> list[str]:
-    return [*state_clips(plan, animations), SWITCH_CLIP]
+def clip_names(plan: Plan, animations: Mapping | None) -> list[str]:
+    return [*state_clips(plan, animations), SWITCH_CLIP] if animations else []
 
 
-def targets(plan: Plan, animations: Mapping) -> list[str]:
+def targets(plan: Plan, animations: Mapping | None) -> list[str]:
     """Every clip, its page and its caption numbers."""
     return [f"{FOLDER}/{name}.{ext}" for name in clip_names(plan, animations) for ext in ("gif", "html", "rst")]
 
 
 def check_animations(config: Mapping, plan: Plan) -> None:
     """The studies exist and the states' window lies in what their study records."""
-    animations = config["animations"]
+    animations = config.get("animations")
+    if not animations:
+        return
     for part in ("states", "switch"):
         study = animations[part]["study"]
         if study not in plan.study_points:
