@@ -19,9 +19,7 @@ STATE_CLIPS = state_clips(PLAN, config["animations"])
 CLIP_SOURCES = source_hash("animation.py", "clips.py", "report.py", "run_states.py")
 
 
-def clip_options():
-    options = config["animations"]
-    return {"speed": options["speed"], "fps": options["fps"], "size": options["size"]}
+CLIP_OPTIONS = {name: config["animations"][name] for name in ("speed", "fps", "size")}
 
 
 rule animate_state:
@@ -57,7 +55,7 @@ rule animate_state:
             "summaries", STATE_CLIPS[wildcards.clip]
         ),
         periods=config["animations"]["states"]["periods"],
-        options=clip_options(),
+        options=CLIP_OPTIONS,
         sources=CLIP_SOURCES,
     script:
         "../scripts/animate_state.py"
@@ -95,7 +93,7 @@ rule animate_switch:
             "summaries", config["animations"]["switch"]["study"]
         ),
         switch=config["animations"]["switch"],
-        options=clip_options(),
+        options=CLIP_OPTIONS,
         sources=CLIP_SOURCES,
         simulation=SOURCES["simulation"],
     script:

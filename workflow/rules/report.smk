@@ -23,15 +23,14 @@ CAPTION_BATCHES = {
 }
 
 
-def caption_inputs(wildcards):
-    """A figure's datasets: its batch folders where they are files in them."""
-    figure = wildcards.figure
-    return CAPTION_BATCHES.get(figure, CAPTION_DATA[figure])
-
-
 rule caption:
     input:
-        checked(caption_inputs),
+        # a figure's datasets, or the batch folders that hold them
+        checked(
+            lambda wildcards: CAPTION_BATCHES.get(
+                wildcards.figure, CAPTION_DATA[wildcards.figure]
+            )
+        ),
     output:
         "results/captions/{figure}.rst",
     log:

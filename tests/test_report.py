@@ -1,0 +1,114 @@
+"""The report's caption numbers (granpipe.report) on datasets with known values,
+the page that shows a clip, and the include that puts the numbers in a caption."""
+
+import base64
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+from jinja2 import Environment
+
+from granpipe import report
+from granpipe.workflow import FIGURES
+from test_answer import states  # noqa: F401 (the synthetic state table, a fixture)
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def fit_dataset():
+    """Fig. 3's fit dataset, as fit_phase writes it, with chosen numbers."""
+    shape = (1, 1, 1, 2)
+    values = {"phase_fit_intercept": [0.912, 0.405], "phase_fit_slope": [-0.0041, -0.0062],
+              "phase_fit_intercept_stderr": [0.0031, 0.0022], "phase_fit_slope_stderr": [0.00013, 0.00009],
+              "phase_fit_Gamma_min": [16.0, 16.5], "phase_fit_Gamma_max": [35.0, 34.5],
+              "phase_fit_points": [39, 37]}
+    return xr.Dataset({name: (("phi", "N", "f", "wall"), np.reshape(v, shape)) for name, v in values.items()},
+                      coords={"phi": [0.5], "N": [5], "f": [50.0], "wall": ["left", "right"]})
+
+
+def test_fig3_caption_states_each_wall_s_fit_with_its_errors():
+    text = report.fig3_numbers(fit_dataset())
+    assert "left wall: theta_c = (0.912 +- 0.0031) + (-0.0041 +- 0.00013) Gamma, from 39 locked" in text
+    assert "right wall: theta_c = (0.405 +- 0.0022) + (-0.0062 +- 9e-05) Gamma, from 37" in text
+    assert "Gamma in [16.5, 34.5]" in text
+
+
+def test_fig9_caption_quotes_the_answer_of_the_state_table(states):  # noqa: F811
+    text = report.fig9_numbers(states)
+    # test_answer's table: the up sweep holds n = 2 to Gamma 20 and then 3; the down sweep 3 to 18
+    assert "N = 3: up sweep II (16-20), III (22-22); down sweep III (22-18), II (16-16)" in text
+    assert "minority state at Gamma 18 (n = 3, 25 %)" in text
+    assert "mode I found at Gamma 16" in text          # by a seed only
+    assert "8 starts a point" in text
+
+
+def test_fig5_caption_states_the_master_equation_s_agreement(states):  # noqa: F811
+    ratio = np.array([[1.0, np.nan], [1.02, 0.94], [np.nan, 0.99]])   # (Gamma, N)
+    sweep = xr.Dataset({"final_state_E_t_over_nE1": (("Gamma", "N"), ratio)},
+                       coords={"Gamma": [16.0, 18.0, 20.0], "N": [2, 5]})
+    text = report.fig5_numbers(sweep, states)
+    assert "N = 2: E_t / (n E_1) = 1.01 on average over 2, from 1 to 1.02; 100 % within 3 % of 1" in text
+    assert "N = 5: E_t / (n E_1) = 0.965 on average over 2, from 0.94 to 0.99; 50 % within 3 % of 1" in text
+    assert "state-points" in text and "100 % within 3 % of 1" in text.splitlines()[-1]
+
+
+def test_phase_diagram_caption_counts_points_modes_and_coexistence(states):  # noqa: F811
+    text = report.phase_diagram_numbers(states, "phi")
+    assert "phi = 0.5: 4 points; n found: I, II, III; two or more states at 3 points" in text
+
+
+def test_every_figure_has_numbers_and_its_caption_includes_them():
+    assert set(report.FIGURE_NUMBERS) == set(FIGURES)
+    for figure in FIGURES:
+        caption = (REPO / "workflow" / "report" / f"{figure}.rst").read_text()
+        assert ".. include:: {{ snakemake.input.caption }}" in caption, figure
+
+
+def test_an_included_fragment_lands_in_the_rendered_caption(tmp_path, monkeypatch):
+    """What Snakemake does with a caption (snakemake.report): Jinja2, then
+    docutils from the project folder, where the include finds the fragment."""
+    from docutils.core import publish_parts
+
+    monkeypatch.chdir(tmp_path)
+    report.write_text("results/captions/fig3_phase.rst", report.fig3_numbers(fit_dataset()))
+
+    class Snakemake:
+        input = {"caption": "results/captions/fig3_phase.rst"}
+
+    caption = (REPO / "workflow" / "report" / "fig3_phase.rst").read_text()
+    rendered = Environment(trim_blocks=True, lstrip_blocks=True).from_string(caption).render(snakemake=Snakemake)
+    body = publish_parts(rendered, writer_name="html")["body"]
+    assert "(0.912 +- 0.0031)" in body and "System Message" not in body
+
+
+def test_a_clip_page_embeds_its_gif_byte_for_byte(tmp_path):
+    from PIL import Image
+
+    gif = tmp_path / "clip.gif"
+    frames = [Image.new("RGB", (4, 2), color) for color in ("red", "blue")]
+    frames[0].save(gif, save_all=True, append_images=frames[1:], duration=100)
+    page = report.clip_page(gif, "Gamma = 20 <state>", "n = 2 & more")
+    (data,) = re.findall(r'src="data:image/gif;base64,([^"]+)"', page)
+    assert base64.b64decode(data) == gif.read_bytes()
+    assert "Gamma = 20 &lt;state&gt;" in page and "n = 2 &amp; more" in page
+
+
+def test_text_is_written_whole_or_not_at_all(tmp_path, monkeypatch):
+    path = tmp_path / "captions" / "x.rst"
+    report.write_text(path, "first")
+
+    def broken(self, *args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(Path, "write_text", broken)
+    with pytest.raises(OSError):
+        report.write_text(path, "second")
+    assert path.read_text() == "first"
+    assert sorted(p.name for p in path.parent.iterdir()) == ["x.rst"]
+
+
+def test_numbers_say_n_a_rather_than_nan():
+    assert report.number(float("nan")) == "n/a" and report.number(None) == "n/a"
+    assert report.number(0.0123456, 3) == "0.0123"
