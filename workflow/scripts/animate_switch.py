@@ -6,7 +6,7 @@ import sys
 
 from granpipe.analysis.summary import scene_of
 from granpipe.animation import animate
-from granpipe.clips import clip_window, compare_runs, find_switch, resimulate
+from granpipe.clips import clip_window, compare_runs, find_switch, resimulate, within_recorded
 from granpipe.datasets import open_dataset
 from granpipe.joblog import log_to
 from granpipe.report import clip_page, switch_clip_numbers, write_text
@@ -23,6 +23,7 @@ window = clip_window(choice.period, settings["periods_before"], settings["period
                      scene_of(original).integration.transient_periods, original.sizes["period"])
 print(f"clip: {choice}, periods {window}", file=sys.stderr)
 again = resimulate(original, window, settings["trajectory_interval_s"])
+window = within_recorded(again, window)   # a window to the run's end stops at its last sample
 comparison = compare_runs(original, again, window)
 print(f"re-simulation: {comparison}", file=sys.stderr)
 animate(again, snakemake.output.gif, window=window, speed=options["speed"], fps=options["fps"],
