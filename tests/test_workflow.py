@@ -248,6 +248,7 @@ def test_changing_one_gamma_reruns_its_point_and_dependants(done):
         ("simulate", batch("f50_N5_phi0.5", 17)): 1,
         ("aggregate", "study=fig3_phase"): 1,
         ("fit_phase", ""): 1,
+        ("caption", "figure=fig3_phase"): 1,
         ("fig3_phase", ""): 1,
     })
 
@@ -256,7 +257,8 @@ def test_adding_one_n_reruns_only_its_points(done):
     done.write_config(with_change(TINY, lambda c: c["studies"]["fig7_phase_diagram_N"]["grid"].update(N=[1, 2, 3])))
     new = [f"f{f}_N3_phi0.5" for f in (25, 50)]
     expected = Counter({("simulate", batch(scan, g)): 1 for scan in new for g in (20, 24)})
-    expected.update({("aggregate_states", "study=fig7_phase_diagram_N"): 1, ("fig7_phase_diagram_N", ""): 1})
+    expected.update({("aggregate_states", "study=fig7_phase_diagram_N"): 1, ("fig7_phase_diagram_N", ""): 1,
+                     ("caption", "figure=fig7_phase_diagram_N"): 1})
     assert done.planned() == expected
 
 
@@ -268,6 +270,9 @@ def test_more_replicas_rerun_the_study_s_batches_and_states_only(done):
     expected.update({("aggregate", "study=fig3_phase"): 1, ("fit_phase", ""): 1, ("fig3_phase", ""): 1,
                      ("aggregate", "study=fig5_energy"): 1, ("fig5_energy", ""): 1,
                      ("fig2_positions", ""): 1, ("fig4_collisions", ""): 1})
+    # and each of those figures' caption numbers (workflow/rules/report.smk)
+    expected.update({("caption", f"figure={figure}"): 1 for figure in (
+        "fig2_positions", "fig3_phase", "fig4_collisions", "fig5_energy", "fig6_phase_diagram_phi")})
     assert done.planned() == expected
 
 
@@ -277,7 +282,8 @@ def test_a_longer_continuation_step_reruns_the_sweeps_only(done):
     expected = Counter({("continuation", f"study=coexistence, scan=f50_N2_phi0.5, direction={d}"): 1
                         for d in ("up", "down")})
     expected.update({("aggregate_states", "study=coexistence"): 1, ("fig5_energy", ""): 1,
-                     ("fig9_hysteresis", ""): 1})
+                     ("fig9_hysteresis", ""): 1, ("caption", "figure=fig5_energy"): 1,
+                     ("caption", "figure=fig9_hysteresis"): 1})
     assert done.planned() == expected
 
 
