@@ -40,13 +40,13 @@ def test_fig9_caption_quotes_the_answer_of_the_state_table(states):  # noqa: F81
     # test_answer's table: the up sweep holds n = 2 to Gamma 20 and then 3; the down sweep 3 to 18
     assert "N = 3: up sweep II (16-20), III (22-22); down sweep III (22-18), II (16-16)" in text
     assert "minority state at Gamma 18 (n = 3, 25 %)" in text
-    assert "mode I found at Gamma 16" in text          # by a seed only
+    assert "mode I found at Gamma 16 (by replicas at Gamma none)" in text   # by a seed only
     assert "8 starts a point" in text
 
 
 def test_fig5_caption_states_the_master_equation_s_agreement(states):  # noqa: F811
     ratio = np.array([[1.0, np.nan], [1.02, 0.94], [np.nan, 0.99]])   # (Gamma, N)
-    sweep = xr.Dataset({"final_state_E_t_over_nE1": (("Gamma", "N"), ratio)},
+    sweep = xr.Dataset({"E_t_over_nE1": (("Gamma", "N"), ratio)},
                        coords={"Gamma": [16.0, 18.0, 20.0], "N": [2, 5]})
     text = report.fig5_numbers(sweep, states)
     assert "N = 2: E_t / (n E_1) = 1.01 on average over 2, from 1 to 1.02; 100 % within 3 % of 1" in text

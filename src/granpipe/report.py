@@ -41,6 +41,7 @@ import xarray as xr
 from granpipe import run_states
 from granpipe.analysis import answer
 from granpipe.analysis.phase import WALLS
+from granpipe.analysis.sweep import final_state_view
 from granpipe.tempfiles import temporary_path
 
 ROMAN = ("0", "I", "II", "III", "IV", "V", "VI", "VII", "VIII", "IX", "X")
@@ -132,7 +133,7 @@ def _ratio_stats(values: np.ndarray) -> str:
 
 def fig5_numbers(sweep: xr.Dataset, states: xr.Dataset) -> str:
     lines = []
-    ratio = sweep["final_state_E_t_over_nE1"] if "final_state_E_t_over_nE1" in sweep else sweep["E_t_over_nE1"]
+    ratio = final_state_view(sweep, "E_t_over_nE1")   # the values Fig. 5 draws
     for n_grains in sweep["N"].values:
         lines.append(f"paper's protocol, N = {int(n_grains)}: "
                      + _ratio_stats(ratio.sel(N=n_grains).values.ravel()))
@@ -204,12 +205,14 @@ def fig9_numbers(states: xr.Dataset) -> str:
             + ", ".join(f"{label} {100 * share:.0f} %" for label, share in c["states"].items())
             for c in one["coexistence"]) or "nowhere"
         mode_one = one["mode_one"]["found_at_Gamma"]
+        by_replicas = ", ".join(f"{g:g}" for g in one["mode_one"]["by_replicas_at_Gamma"]) or "none"
         minority = ", ".join(f"{m['Gamma']:g} (n = {m['n']}, {100 * m['fraction']:.0f} %)"
                              for m in one["paper_minority"]) or "nowhere"
         lines.append(
             f"N = {n_grains}: up sweep {_ranges(one['up_sweep'])}; down sweep {_ranges(one['down_sweep'])}; "
             f"two or more states at {coexist}; mode I "
-            f"{'found at Gamma ' + ', '.join(f'{g:g}' for g in mode_one) if mode_one else 'never found'}; "
+            f"{'found at Gamma ' + ', '.join(f'{g:g}' for g in mode_one) if mode_one else 'never found'}"
+            f"{f' (by replicas at Gamma {by_replicas})' if mode_one else ''}; "
             f"the paper's start lands in a minority state at Gamma {minority}")
     return (f"The sweeps and the replicas ({result['replicas']} starts a point; phi = {result['phi']:g}, "
             f"f = {result['f']:g} Hz), granpipe.analysis.answer:\n\n" + bullets(lines))
