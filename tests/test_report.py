@@ -40,7 +40,7 @@ def test_fig9_caption_quotes_the_answer_of_the_state_table(states):  # noqa: F81
     # test_answer's table: the up sweep holds n = 2 to Gamma 20 and then 3; the down sweep 3 to 18
     assert "N = 3: up sweep II (16-20), III (22-22); down sweep III (22-18), II (16-16)" in text
     assert "minority state at Gamma 18 (n = 3, 25 %)" in text
-    assert "mode I found at Gamma 16 (by replicas at Gamma none)" in text   # by a seed only
+    assert "mode I found at Gamma 16 (by replicas: none)" in text   # by a seed only
     assert "8 starts a point" in text
 
 

@@ -212,7 +212,7 @@ def fig9_numbers(states: xr.Dataset) -> str:
             f"N = {n_grains}: up sweep {_ranges(one['up_sweep'])}; down sweep {_ranges(one['down_sweep'])}; "
             f"two or more states at {coexist}; mode I "
             f"{'found at Gamma ' + ', '.join(f'{g:g}' for g in mode_one) if mode_one else 'never found'}"
-            f"{f' (by replicas at Gamma {by_replicas})' if mode_one else ''}; "
+            f"{f' (by replicas: {by_replicas})' if mode_one else ''}; "
             f"the paper's start lands in a minority state at Gamma {minority}")
     return (f"The sweeps and the replicas ({result['replicas']} starts a point; phi = {result['phi']:g}, "
             f"f = {result['f']:g} Hz), granpipe.analysis.answer:\n\n" + bullets(lines))
