@@ -39,8 +39,13 @@ def test_the_first_switch_of_the_first_switching_run_is_chosen():
 
 
 def test_without_a_switch_the_clip_falls_back_and_says_so():
+    # steady from the first period: nothing settles either
     choice = clips.find_switch(summaries(LOCKED2, LOCKED3))
-    assert choice.kind in (clips.TRANSIENT_END, clips.NO_SWITCH) and choice.kind != clips.SWITCH
+    assert (choice.run, choice.kind, choice.period) == ("run0.nc", clips.NO_SWITCH, 0)
+    # a disordered start that locks: the transient's end, in the run where it ends last
+    choice = clips.find_switch(summaries(LOCKED2, [("disordered", 100), ("locked", 2, 500)]))
+    assert choice.kind in (clips.SWITCH, clips.TRANSIENT_END) and choice.run == "run1.nc"
+    assert 90 <= choice.period <= 110
     with pytest.raises(clips.ClipError, match="no runs"):
         clips.find_switch([])
 

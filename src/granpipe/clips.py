@@ -78,13 +78,14 @@ def find_switch(runs: Iterable[tuple[str, str, xr.Dataset]]) -> SwitchChoice:
         if pairs:
             a, b = pairs[0]
             return SwitchChoice(run, summary_path, b.start, a.label(), b.label(), SWITCH)
-    # no switch: the latest end of a transient; ties go to the earliest run
+    # no switch: the latest end of a transient; ties go to the earliest run. A
+    # transient that ends where the recording starts (the unrecorded periods
+    # are always one) shows no settling.
     ends = [int(summary["transient_end_period"]) for _, _, summary in runs]
     k = int(np.argmax(ends))
     run, summary_path, summary = runs[k]
-    rows = run_states.state_rows(summary)
-    after = run_states.state_at(rows, ends[k])
-    if not any(row.transient for row in rows):   # every run is steady from its first recorded period
+    after = run_states.state_at(run_states.state_rows(summary), ends[k])
+    if ends[k] <= scene_of(summary).integration.transient_periods:
         return SwitchChoice(run, summary_path, ends[k], after.label(), after.label(), NO_SWITCH)
     return SwitchChoice(run, summary_path, ends[k], "transient", after.label(), TRANSIENT_END)
 
