@@ -230,8 +230,10 @@ def switch_clip_numbers(choice: Mapping, comparison: Mapping, window: Sequence[f
                          "the first of them"}[choice["kind"]]
     same = ("the same impact counts in every period of the clip" if comparison["clip_impact_counts_equal"]
             else "impact counts that differ from the original's in the clip")
-    return (f"{what}: {choice['from_state']} -> {choice['to_state']} at period {choice['period']} of "
-            f"``{choice['run']}``; the clip shows periods {window[0]:g} to {window[1]:g}. The run was simulated "
+    change = (f"{choice['to_state']} from period {choice['period']}" if choice["kind"] == "no switch"
+              else f"{choice['from_state']} -> {choice['to_state']} at period {choice['period']}")
+    return (f"{what}: {change} of ``{choice['run']}``; the clip shows periods {window[0]:g} to "
+            f"{window[1]:g}. The run was simulated "
             f"again with a trajectory window: bit-identical to the original in every per-period variable "
             f"before period {comparison['identical_before']}, then within a relative "
             f"{number(comparison['clip_energy_max_relative_deviation'], 2)} in the energies, with {same} "
