@@ -84,7 +84,7 @@ def states_with_n(states: xr.Dataset, n_grains: int, n: int) -> dict:
     mine = states["attractor_n_resonant"].values == n
     gamma = states["Gamma"].values
     fraction = np.nan_to_num(states["attractor_fraction"].sel(at).values[:, mine]).sum(axis=1)
-    found = states["attractor_found"].sel(at).values[:, mine].any(axis=1)
+    found = np.nan_to_num(states["attractor_found"].sel(at).values[:, mine]).astype(bool).any(axis=1)  # NaN: no such point
     return {"n": n, "found_at_Gamma": gamma[found].tolist(),
             "by_replicas_at_Gamma": gamma[fraction > 0].tolist(),
             "largest_fraction": float(fraction.max()) if fraction.size else 0.0,
