@@ -43,8 +43,13 @@ CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-back
 NAVIGATION = """
   const wait = (ms) => new Promise((done) => setTimeout(done, ms));
   const link = (text) => [...document.querySelectorAll("#app a")].find((a) => a.textContent.trim() === text);
+  // poll: on a loaded machine the menu may render after the first wait (1 in 4 runs missed it)
+  async function until(find, tries = 40) {
+    for (let i = 0; i < tries; i++) { const found = find(); if (found) return found; await wait(250); }
+    return null;
+  }
   async function open(text) {
-    const a = link(text);
+    const a = await until(() => link(text));
     if (a) { a.click(); await wait(700); }
     return Boolean(a);
   }
@@ -65,10 +70,13 @@ window.addEventListener("load", function () {""" + NAVIGATION + """  const repor
     if (!inner) return 0;
     const img = new Image();
     img.src = inner.getAttribute("src");
-    try { await img.decode(); } catch (err) { return 0; }
+    // bounded: a decode or fetch that never settles must not hold the whole check back
+    try { await Promise.race([img.decode(), wait(5000).then(() => { throw "timeout"; })]); }
+    catch (err) { return 0; }
     return img.naturalWidth;
   }
   async function scanTable() {
+    await until(() => document.querySelector("#app table tbody tr"));
     for (const row of document.querySelectorAll("#app table tbody tr")) {
       const path = row.querySelector("td").textContent.trim();
       const view = row.querySelector("a[iconname='eye']");
@@ -79,7 +87,7 @@ window.addEventListener("load", function () {""" + NAVIGATION + """  const repor
       const name = path.split("/").pop();  // the data URI of a result names its file
       if (name.endsWith(".html")) {
         const frame = document.querySelector(`#app iframe[src*="filename=${name};"]`);
-        report[path] = frame ? await pageImageWidth(frame.getAttribute("src")) : 0;
+        report[path] = frame ? await Promise.race([pageImageWidth(frame.getAttribute("src")), wait(8000).then(() => 0)]) : 0;
         continue;
       }
       const img = document.querySelector(`#app img[src*="filename=${name};"]`);
@@ -101,12 +109,12 @@ window.addEventListener("load", function () {""" + NAVIGATION + """  const repor
       }
     }
   }
-  visit().finally(() => {
-    const out = document.createElement("pre");
-    out.id = "granpipe-check";
-    out.textContent = JSON.stringify(report);
-    document.body.appendChild(out);
-  });
+  // the result so far is in the page after every step, so a dump taken early names what was left
+  const out = document.createElement("pre");
+  out.id = "granpipe-check";
+  document.body.appendChild(out);
+  const timer = setInterval(() => { out.textContent = JSON.stringify(report); }, 100);
+  visit().finally(() => { clearInterval(timer); out.textContent = JSON.stringify(report); });
 });
 </script>"""
 
