@@ -110,6 +110,8 @@ studies:
       phi: [0.3, 0.4, 0.5, 0.6, 0.7]
       N: [5]
       f: [50]
+    replicas: 4         # coexistence per cell (N = 5 at 50 Hz costs ~0.2 s a run); Fig. 7's long
+                        # chains at 25 Hz cost up to ~5 s a run, so it keeps the paper's one start
   coexistence:        # Figs. 5 and 9: the states of N = 2..5 over many starts, and sweeps up and down
     grid:
       Gamma: [{from: 5, to: 40, step: 1}]
