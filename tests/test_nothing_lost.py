@@ -69,6 +69,38 @@ def test_killed_mid_simulation_leaves_nothing(sig, tmp_path):
     assert b"no output written" in b"".join(err)
 
 
+LONG_RUNS = {
+    # event at the paper's point, ~0.3 ms a period: chunks of several hundred periods
+    # (recording only the last periods, which it never reaches)
+    "event": ["--periods", "1000000", "--transient", "999990"],
+    # verlet at the paper's step, 2e6 steps a period: chunks of about one period
+    "verlet": ["--periods", "100000", "--integrator", "verlet", "--dt", "1e-8"],
+}
+
+
+@pytest.mark.parametrize("integrator", list(LONG_RUNS))
+@pytest.mark.parametrize("sig", SIGNALS)
+def test_a_signal_at_a_random_moment_of_a_long_run_is_honoured_within_a_second(sig, integrator, tmp_path):
+    """Kernel calls last about simulate.CHUNK_S (0.2 s), and the handler runs
+    between them: exit within 1.5 s of the signal, sent at a random moment
+    (seed printed) after the kernel has been running for 3 s, with no output."""
+    seed = int.from_bytes(os.urandom(4), "little")
+    delay_s = np.random.default_rng(seed).uniform(0.0, 1.0)
+    print(f"seed {seed}: the signal {delay_s:.3f} s after the progress bar")
+    out = tmp_path / "results"
+    out.mkdir()
+    proc, err = _start([*LONG_RUNS[integrator], "--progress", "-o", str(out / "run.nc")], tmp_path)
+    _wait_for(lambda: b"\r[" in b"".join(err), 120, proc, "the progress bar")
+    time.sleep(delay_s)
+    sent = time.monotonic()
+    proc.send_signal(sig)
+    code = proc.wait(timeout=30)
+    waited_s = time.monotonic() - sent
+    assert code == 128 + sig
+    assert waited_s < 1.5, f"exited {waited_s:.2f} s after the signal"
+    assert list(out.iterdir()) == []
+
+
 @pytest.mark.parametrize("sig", SIGNALS)
 def test_killed_while_writing_leaves_nothing(sig, tmp_path):
     """Killed as soon as the temporary file appears: ~1e6 trajectory samples

@@ -257,19 +257,39 @@ def run_kernel(scene: Scene, progress: bool | None = None,
     bits = flag_bits(run.flags)
     periods = simulated_periods(scene)
     offset = run.first_period
-    chunk = max(1, periods // 100)
     bar = _Progress(periods, progress)
     start = time.perf_counter()
     try:
-        for first in range(offset, offset + periods, chunk):
-            last = min(offset + periods, first + chunk)
+        done, chunk = 0, 1
+        while done < periods:
+            first, last = offset + done, offset + min(periods, done + chunk)
+            called = time.perf_counter()
             status = kernel(bits, run.params, run.state, run.recordings, first, last)
             if status != L.OK:
                 raise SimulationError(fault_message(run, status))
-            bar.update(last - offset)
+            chunk = next_chunk_periods(last - first, time.perf_counter() - called)
+            done = last - offset
+            bar.update(done)
     finally:
         bar.close()
     return run, time.perf_counter() - start
+
+
+CHUNK_S = 0.2
+"""How long one kernel call should last [s]. Python runs its signal handlers
+(the CLI's SIGTERM and SIGINT, cli.main) only between calls, so this bounds
+how long an interrupt waits, as long as one period takes less
+(tests/test_nothing_lost.py). Chunks do not change results: a run continued
+at a period boundary is the run that never stopped (tests/test_kernel_state.py)."""
+
+
+def next_chunk_periods(last_periods: int, last_s: float) -> int:
+    """Periods for the next kernel call: what fits CHUNK_S at the last call's
+    rate, at most twice the last call's (the first call, 1 period, may include
+    compilation), and at least one."""
+    if last_s <= 0.0:
+        return 2 * last_periods
+    return max(1, min(2 * last_periods, int(last_periods * CHUNK_S / last_s)))
 
 
 def simulate(scene: Scene, progress: bool | None = None, continue_from: xr.Dataset | None = None) -> xr.Dataset:
