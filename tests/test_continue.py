@@ -125,8 +125,6 @@ def test_a_continued_run_counts_its_transient_and_windows_from_its_own_start():
     assert int(summary.n_resonant) >= 0
 
 
-@pytest.mark.xfail(strict=True, reason="granpipe.analysis.impacts.episode_durations counts an episode's period "
-                                       "from t = 0, not from the run's first period (left to the analysis owner)")
 def test_summarize_run_finds_the_contacts_of_a_continued_run():
     first = simulate(_scene("event", 20, 0, None), progress=False)
     second = simulate(_scene("event", 10, 0, None), progress=False, continue_from=first)

@@ -46,7 +46,10 @@ def episode_durations(ds: xr.Dataset, scene, first_period: int, end_period: int)
     d = physics.derive(scene)
     start = ds["episode_start"].values
     speed = ds["episode_entry_speed"].values
-    period = np.floor(start / d.period_s)
+    # counted from the run's own first period, as the windows are (a continued
+    # run's times are absolute, its period coordinate starts at the parent's end)
+    first = int(ds["period"].values[0]) if "period" in ds.coords and ds["period"].size else 0
+    period = np.floor(start / d.period_s) - first
     use = (period >= first_period) & (period < end_period) & (speed > 0.0)
     kind = contact_kind(ds["episode_contact"].values[use], scene.grains.N)
     speed = speed[use]
