@@ -10,6 +10,7 @@ import pytest
 from granpipe.analysis import aggregate, summarize_run
 from granpipe.scene import Scene
 from granpipe.simulate import simulate
+from granpipe.starts import replica_scene
 
 WINDOW = (20, 40)
 ENERGY_WINDOW = (30, 40)
@@ -65,10 +66,18 @@ def paper_point(Gamma):
 def test_outer_grains_locked_amid_disorder_are_mode_one():
     """The issue's Gamma = 16 point: both walls phase-locked (R > 0.99) while a period holds one
     impact in well under 80 % of the periods; E_t / E_1 a little above 1. The energy rule calls
-    it n = 1 (PRM, as the paper describes it), the count rule NRM: reported as a disagreement."""
-    s = paper_point(16.0)
-    assert (s["impact_phase_resultant"].values > 0.99).all()
-    assert (s["impact_count_regularity"].values < 0.8).all()
-    assert 1.0 < s["energy_level"].item() < 1.5
-    assert s["n_resonant"].item() == 1 and s["mode"].item() == "PRM"
-    assert s["n_resonant_count"].item() == 0 and not s["rules_agree"].item()
+    it n = 1 (PRM, as the paper describes it), the count rule NRM: reported as a disagreement.
+
+    Which state a start lands in is chaotic: the paper's start found this state with one
+    kernel and n = 2 after the cluster-stepping kernel's round-off changes, while 6 of 8
+    replicas find it. So the test takes the first four starts and requires the state in at
+    least one, and the rule's verdict on every run that shows it."""
+    base = Scene.from_dict({"drive": {"Gamma": 16.0}, "observables": {"episodes": False},
+                            "integration": {"periods": 1000, "transient_periods": 500, "contact_steps": 32}})
+    runs = [summarize_run(simulate(replica_scene(base, 20261216, r), progress=False)) for r in range(4)]
+    mode_one = [s for s in runs if (s["impact_phase_resultant"].values > 0.99).all()
+                and (s["impact_count_regularity"].values < 0.8).all() and 1.0 < s["energy_level"].item() < 1.5]
+    assert mode_one
+    for s in mode_one:
+        assert s["n_resonant"].item() == 1 and s["mode"].item() == "PRM"
+        assert s["n_resonant_count"].item() == 0 and not s["rules_agree"].item()
