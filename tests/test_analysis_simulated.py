@@ -56,13 +56,6 @@ def test_simulated_sweep_aggregates(summaries):
     assert sweep["n_resonant"].squeeze().values.tolist() == [0.0, 3.0]
 
 
-def paper_point(Gamma):
-    """N = 5, phi = 0.5, f = 50 Hz from the paper's start, the event integrator at 32 steps."""
-    scene = Scene.from_dict({"drive": {"Gamma": Gamma}, "observables": {"episodes": False},
-                             "integration": {"periods": 1000, "transient_periods": 500, "contact_steps": 32}})
-    return summarize_run(simulate(scene, progress=False))
-
-
 def test_outer_grains_locked_amid_disorder_are_mode_one():
     """The issue's Gamma = 16 point: both walls phase-locked (R > 0.99) while a period holds one
     impact in well under 80 % of the periods; E_t / E_1 a little above 1. The energy rule calls
