@@ -264,7 +264,14 @@ def run_kernel(scene: Scene, progress: bool | None = None,
         while done < periods:
             first, last = offset + done, offset + min(periods, done + chunk)
             called = time.perf_counter()
+            before = _snapshot(run)
             status = kernel(bits, run.params, run.state, run.recordings, first, last)
+            while status in BUFFER_FULL:
+                # a full buffer costs a retry of this chunk, never the run: runs are
+                # deterministic, so the retry is the run a larger buffer would have made
+                run = _with_grown_buffer(run, status)
+                _restore(run, before, first, last)
+                status = kernel(bits, run.params, run.state, run.recordings, first, last)
             if status != L.OK:
                 raise SimulationError(fault_message(run, status))
             chunk = next_chunk_periods(last - first, time.perf_counter() - called)
@@ -273,6 +280,43 @@ def run_kernel(scene: Scene, progress: bool | None = None,
     finally:
         bar.close()
     return run, time.perf_counter() - start
+
+
+BUFFER_FULL = {L.EPISODES_FULL: "episodes", L.IMPACTS_FULL: "peaks", L.TRAJECTORY_FULL: "trajectory"}
+"""Fault statuses of a full recording buffer, and the Recordings field each names."""
+
+
+def _snapshot(run: KernelRun) -> tuple[list[np.ndarray], np.ndarray]:
+    """What a kernel call changes besides the rows it appends: the state and the row counts."""
+    return [np.copy(part) for part in run.state], np.copy(run.recordings.counts)
+
+
+def _restore(run: KernelRun, snapshot: tuple[list[np.ndarray], np.ndarray], first: int, last: int) -> None:
+    """Undo a kernel call over periods [first, last) (rows past the saved counts are overwritten)."""
+    state, counts = snapshot
+    for part, saved in zip(run.state, state):
+        np.copyto(part, saved)
+    run.recordings.counts[:] = counts
+    run.recordings.per_period[first:last] = 0.0   # accumulated into; zero before the call
+    run.recordings.fault[:] = 0.0
+
+
+def _with_grown_buffer(run: KernelRun, status: int) -> KernelRun:
+    """``run`` with the full buffer doubled, within the memory limit (granpipe.resources)."""
+    from granpipe.resources import memory_limit_bytes
+
+    field = BUFFER_FULL[status]
+    full = getattr(run.recordings, field)
+    grown = np.zeros((2 * max(full.shape[0], 1), full.shape[1]))
+    in_use = sum(a.nbytes for a in run.recordings if isinstance(a, np.ndarray))
+    limit, source = memory_limit_bytes()
+    if limit is not None and in_use + grown.nbytes - full.nbytes > limit:
+        raise SimulationError(f"{fault_message(run, status)}: growing it to {grown.shape[0]} rows would take the "
+                              f"recordings to {(in_use + grown.nbytes - full.nbytes) / 1e6:.0f} MB, beyond the "
+                              f"memory limit ({source})")
+    grown[:full.shape[0]] = full
+    return KernelRun(derived=run.derived, flags=run.flags, params=run.params, state=run.state,
+                     recordings=run.recordings._replace(**{field: grown}), origin=run.origin)
 
 
 CHUNK_S = 0.2
