@@ -51,10 +51,13 @@ def job_outputs(text):
 
 
 def main_log(workdir):
+    """The newest Snakemake log in workdir that lists jobs: the run's, not that
+    of a later --report or --lint in the same folder (they log too)."""
     logs = sorted((workdir / ".snakemake" / "log").glob("*.snakemake.log"))
-    if not logs:
-        fail(f"no Snakemake log in {workdir}")
-    return logs[-1].read_text()
+    runs = [text for text in (log.read_text() for log in logs) if JOB_BLOCK.search(text)]
+    if not runs:
+        fail(f"no Snakemake log of a run in {workdir}")
+    return runs[-1]
 
 
 def check_profiles(repo):

@@ -5,12 +5,18 @@
 # 1. start munged, slurmctld, slurmd (.ci/slurm/start.sh; installs them),
 # 2. run config/smoke.yaml locally (-j2) and with --profile profiles/slurm-ci,
 #    each in its own copy of the working tree,
-# 3. check that every job ran inside a SLURM job and that both runs wrote
-#    the same netCDF values (.ci/slurm/check.py),
+# 3. check that every job ran inside a SLURM job, that the SLURM jobs
+#    compiled no kernel (they load the local run's numba cache) and that both
+#    runs wrote the same netCDF values (.ci/slurm/check.py),
 # 4. always stop the daemons by their PIDs (.ci/slurm/stop.sh).
+# SLURM_TEST_LOCAL_RUN names a folder where config/smoke.yaml has already run
+# locally, complete, from this same tree and install (.ci/run passes its
+# first stage's run): the SLURM run is compared with that one, and no local
+# run is made. Its numba cache (results/.numba, the workflow's default) is
+# the SLURM run's too.
 # SLURM_TEST_TIMEOUT bounds each Snakemake run [s] (default 900); the
 # executor waits forever for a job it cannot see, so never run it unbounded.
-# SLURM_TEST_KEEP=1 keeps the two copies for inspection.
+# SLURM_TEST_KEEP=1 keeps the copies for inspection.
 set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -27,8 +33,15 @@ command -v snakemake >/dev/null || { log "snakemake not on PATH"; exit 1; }
 "$python" "$here/check.py" profiles "$repo"
 
 work="$(mktemp -d "${TMPDIR:-/tmp}/granpipe-slurm-test.XXXXXX")"
+if [[ -n "${SLURM_TEST_LOCAL_RUN:-}" ]]; then
+    local_run="$(cd "$SLURM_TEST_LOCAL_RUN" && pwd)"
+    sides=(slurm)
+else
+    local_run="$work/local"
+    sides=(local slurm)
+fi
 # Both runs share one numba cache: the local run compiles, the SLURM run loads.
-export NUMBA_CACHE_DIR="$work/numba"
+export NUMBA_CACHE_DIR="$local_run/results/.numba"
 
 cleanup() {
     rc=$?
@@ -44,7 +57,7 @@ trap cleanup EXIT
 trap 'exit 130' INT TERM
 
 # The files a fresh clone would have (tracked, or new and not ignored).
-for side in local slurm; do
+for side in "${sides[@]}"; do
     mkdir -p "$work/$side"
     git -C "$repo" ls-files -z --cached --others --exclude-standard \
         | tar -C "$repo" --null -T - --ignore-failed-read -cf - 2>/dev/null \
@@ -62,12 +75,18 @@ print(hashlib.sha256(b"".join(p.read_bytes() for p in sorted(root.rglob("*.py"))
 }
 package_before="$(package_hash)"
 
-t0=$SECONDS
-log "local run (-j2)"
-(cd "$work/local" && timeout "$limit" snakemake -j2 --configfile config/smoke.yaml \
-    >"$work/local.log" 2>&1) || { tail -n 40 "$work/local.log" >&2; log "local run failed"; exit 1; }
+if [[ -n "${SLURM_TEST_LOCAL_RUN:-}" ]]; then
+    log "comparing with the local run in $local_run"
+else
+    t0=$SECONDS
+    log "local run (-j2)"
+    (cd "$local_run" && timeout "$limit" snakemake -j2 --configfile config/smoke.yaml \
+        >"$work/local.log" 2>&1) || { tail -n 40 "$work/local.log" >&2; log "local run failed"; exit 1; }
+    log "local run done in $((SECONDS - t0)) s"
+fi
+compiled_before="$(find "$NUMBA_CACHE_DIR" -type f -printf "%P %T@\n" 2>/dev/null | sort)"
 t1=$SECONDS
-log "local run done in $((t1 - t0)) s; SLURM run (--profile profiles/slurm-ci)"
+log "SLURM run (--profile profiles/slurm-ci)"
 if ! (cd "$work/slurm" && timeout "$limit" snakemake --profile profiles/slurm-ci \
     --configfile config/smoke.yaml >"$work/slurm.log" 2>&1); then
     tail -n 60 "$work/slurm.log" >&2
@@ -82,5 +101,12 @@ if [[ "$(package_hash)" != "$package_before" ]]; then
         "a difference found below may come from that edit"
 fi
 
-"$python" "$here/check.py" run "$work/local" "$work/slurm"
+if [[ "$(find "$NUMBA_CACHE_DIR" -type f -printf "%P %T@\n" 2>/dev/null | sort)" != "$compiled_before" ]]; then
+    log "the SLURM jobs compiled kernels again: they did not find the local run's numba cache" \
+        "in $NUMBA_CACHE_DIR"
+    exit 1
+fi
+log "the SLURM jobs compiled nothing: they loaded the local run's numba cache"
+
+"$python" "$here/check.py" run "$local_run" "$work/slurm"
 log "passed in $SECONDS s"
