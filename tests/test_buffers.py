@@ -38,7 +38,19 @@ def test_tight_buffers_give_the_run_of_ample_ones(ample, tight):
         np.testing.assert_array_equal(small[name].values, ample[name].values, err_msg=name)
 
 
-def test_growth_stops_at_the_memory_limit(monkeypatch):
+def test_at_the_memory_limit_the_run_goes_on_and_counts_what_it_did_not_keep(ample, monkeypatch):
     monkeypatch.setenv("GRANPIPE_MEMORY_LIMIT_MB", "0.01")   # 10 kB: the first doubling is beyond it
-    with pytest.raises(SimulationError, match="episode buffer is full.*memory limit .*GRANPIPE_MEMORY_LIMIT_MB"):
-        run(episodes_per_period=1, trajectory_windows=[])
+    small = run(episodes_per_period=1, impacts_per_period=1)
+    kept_episodes, kept_impacts = small.sizes["episode"], small.sizes["impact"]
+    assert kept_episodes == 50 and kept_impacts == 50       # the first guess: 1 a recorded period
+    assert small.attrs["episodes_not_kept"] == ample.sizes["episode"] - kept_episodes
+    assert small.attrs["impacts_not_kept"] == ample.sizes["impact"] - kept_impacts
+    # the first event not kept is the first one beyond the buffer, in time order
+    assert small.attrs["episodes_not_kept_from_s"] == pytest.approx(
+        float(np.sort(ample["episode_end"].values)[kept_episodes]), abs=0, rel=0) or \
+        small.attrs["episodes_not_kept_from_s"] >= float(small["episode_end"].values.max())
+    assert small.attrs["impacts_not_kept_from_s"] >= float(small["impact_time"].values.max())
+    # the run itself (energies, final state) is the run of ample buffers
+    for name in ("kinetic_energy", "dissipated_energy", "final_x", "final_v"):
+        np.testing.assert_array_equal(small[name].values, ample[name].values, err_msg=name)
+    assert "episodes_not_kept" not in ample.attrs

@@ -339,26 +339,26 @@ def test_job_output_of():
 @pytest.mark.slow
 def test_workflow_rebuilds_a_run_whose_data_is_damaged(tmp_path):
     """The whole loop, for real: a run file damaged in its data (a flipped byte
-    in the time coordinate) passes the parse-time header check; the summarize
-    job that reads it fails naming the file and removes its batch folder; the
-    next snakemake run simulates the batch again and summarizes it."""
+    in the time coordinate) passes the parse-time header check; the Fig. 4 job
+    that reads it fails naming the file and removes its batch folder; the next
+    snakemake run simulates the batch again and draws the figure."""
     from test_workflow import TINY, Workflow
 
     work = Workflow.create(tmp_path, TINY)
     runs = Path("results/runs/f50_N5_phi0.5/b020")
-    target = "results/summaries/f50_N5_phi0.5/b020"
+    target = "results/figures/fig4_collisions.png"
     work.snakemake(target)
-    run = work.root / runs / "G20.nc"
+    run = work.root / runs / "G20_r0.nc"
     time_s = open_dataset(run).time.values
     offset = run.read_bytes().find(time_s[len(time_s) // 2:len(time_s) // 2 + 2].tobytes())
     assert offset > 0
     _flip(run, offset + 3, run)
     planned = work.snakemake("--dry-run", target)
     assert "Nothing to be done" in planned.stdout + planned.stderr   # its header is sound
-    failed = work.snakemake(target, "--forcerun", "summarize", check=False)   # --forcerun takes a list
+    failed = work.snakemake(target, "--forcerun", "fig4_collisions", check=False)   # --forcerun takes a list
     assert failed.returncode != 0
-    log = (work.root / "results" / "logs" / "summarize" / "f50_N5_phi0.5" / "b020.log").read_text()
-    assert f"{runs / 'G20.nc'}: not a readable netCDF" in log and f"removed {runs}" in log, log
+    log = (work.root / "results" / "logs" / "figures" / "fig4_collisions.log").read_text()
+    assert f"{runs / 'G20_r0.nc'}: not a readable netCDF" in log and f"removed {runs}" in log, log
     assert not (work.root / runs).exists()
     rebuilt = work.snakemake(target)
     assert "rule simulate" in rebuilt.stdout + rebuilt.stderr

@@ -22,9 +22,11 @@ default-resources:
 # As in profiles/slurm (test.sh fails if they differ).
 groups:
   - simulate=points
-  - summarize=points
+  - continuation=sweeps
   - aggregate=finish
+  - aggregate_states=finish
   - fit_phase=finish
+  - caption=finish
   - fig2_positions=finish
   - fig3_phase=finish
   - fig4_collisions=finish
@@ -32,10 +34,14 @@ groups:
   - fig6_phase_diagram_phi=finish
   - fig7_phase_diagram_N=finish
   - fig8_accuracy_cost=finish
+  - fig9_hysteresis=finish
+  - animate_state=finish
+  - animate_switch=finish
 group-components:
   # The smoke config's 12 batches in 3 cluster jobs, so grouping is tested.
   - points=4
-  - finish=20
+  - sweeps=2
+  - finish=40
 
 # Same machine, same file system: no need to wait long for outputs [s].
 latency-wait: 5

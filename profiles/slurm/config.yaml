@@ -28,19 +28,23 @@ default-resources:
   runtime: 30
   mem_mb: 2000
 
-# Grouping: each simulate batch (one scan, one Gamma bin) is seconds to
-# a minute of work, too little for a cluster job. A batch and its summary
-# form one connected component of group `points`; group-components packs
-# that many components into one cluster job, run in series (cores: 1).
-# Analysis and figures are short and come last: all of them form one job.
+# Grouping: each simulate batch (one scan, one Gamma bin, its runs and their
+# summaries) is seconds to a minute of work, too little for a cluster job:
+# group-components packs that many batches of group `points` into one cluster
+# job, run in series (cores: 1); continuation sweeps likewise (`sweeps`).
+# Analysis, captions, figures and clips are short and come last: all of them
+# form one job (every rule that reads their outputs must be in the group too,
+# or Snakemake refuses the group as depending on itself from outside).
 # Requested runtime of a group job = sum of its members' runtimes;
 # mem_mb = the largest member's. Keep `groups` identical in
 # profiles/slurm-ci/config.yaml (.ci/slurm/test.sh checks).
 groups:
   - simulate=points
-  - summarize=points
+  - continuation=sweeps
   - aggregate=finish
+  - aggregate_states=finish
   - fit_phase=finish
+  - caption=finish
   - fig2_positions=finish
   - fig3_phase=finish
   - fig4_collisions=finish
@@ -48,11 +52,16 @@ groups:
   - fig6_phase_diagram_phi=finish
   - fig7_phase_diagram_N=finish
   - fig8_accuracy_cost=finish
+  - fig9_hysteresis=finish
+  - animate_state=finish
+  - animate_switch=finish
 group-components:
   # 12 batches (~160 points of the full config, a few minutes) per job.
   - points=12
-  # More than the 7 disconnected parts of the finishing stage: one job.
-  - finish=20
+  # Continuation sweeps (one scan and direction each, ~1-2 minutes): 4 a job.
+  - sweeps=4
+  # More than the disconnected parts of the finishing stage: one job.
+  - finish=40
 
 # Let a compute node's file system show outputs to the login node [s].
 latency-wait: 60

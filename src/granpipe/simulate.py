@@ -268,7 +268,8 @@ def run_kernel(scene: Scene, progress: bool | None = None,
             status = kernel(bits, run.params, run.state, run.recordings, first, last)
             while status in BUFFER_FULL:
                 # a full buffer costs a retry of this chunk, never the run: runs are
-                # deterministic, so the retry is the run a larger buffer would have made
+                # deterministic, so the retry is the run a larger buffer would have made;
+                # past the memory limit the retry counts what it cannot keep instead
                 run = _with_grown_buffer(run, status)
                 _restore(run, before, first, last)
                 status = kernel(bits, run.params, run.state, run.recordings, first, last)
@@ -286,34 +287,40 @@ BUFFER_FULL = {L.EPISODES_FULL: "episodes", L.IMPACTS_FULL: "peaks", L.TRAJECTOR
 """Fault statuses of a full recording buffer, and the Recordings field each names."""
 
 
-def _snapshot(run: KernelRun) -> tuple[list[np.ndarray], np.ndarray]:
-    """What a kernel call changes besides the rows it appends: the state and the row counts."""
-    return [np.copy(part) for part in run.state], np.copy(run.recordings.counts)
+def _snapshot(run: KernelRun) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
+    """What a kernel call changes besides the rows it appends: the state, the counts, the fault record."""
+    return [np.copy(part) for part in run.state], np.copy(run.recordings.counts), np.copy(run.recordings.fault)
 
 
-def _restore(run: KernelRun, snapshot: tuple[list[np.ndarray], np.ndarray], first: int, last: int) -> None:
-    """Undo a kernel call over periods [first, last) (rows past the saved counts are overwritten)."""
-    state, counts = snapshot
+def _restore(run: KernelRun, snapshot: tuple[list[np.ndarray], np.ndarray, np.ndarray],
+             first: int, last: int) -> None:
+    """Undo a kernel call over periods [first, last) (rows past the saved counts are
+    overwritten), keeping the decision to drop what a full buffer cannot keep."""
+    state, counts, fault = snapshot
     for part, saved in zip(run.state, state):
         np.copyto(part, saved)
+    drop = run.recordings.counts[L.RC_DROP_WHEN_FULL]
     run.recordings.counts[:] = counts
+    run.recordings.counts[L.RC_DROP_WHEN_FULL] = drop
     run.recordings.per_period[first:last] = 0.0   # accumulated into; zero before the call
-    run.recordings.fault[:] = 0.0
+    run.recordings.fault[:] = fault
 
 
 def _with_grown_buffer(run: KernelRun, status: int) -> KernelRun:
-    """``run`` with the full buffer doubled, within the memory limit (granpipe.resources)."""
+    """``run`` with the full buffer doubled, within the memory limit (granpipe.resources);
+    at the limit, the same run set to count what full buffers cannot keep."""
     from granpipe.resources import memory_limit_bytes
 
     field = BUFFER_FULL[status]
     full = getattr(run.recordings, field)
     grown = np.zeros((2 * max(full.shape[0], 1), full.shape[1]))
     in_use = sum(a.nbytes for a in run.recordings if isinstance(a, np.ndarray))
-    limit, source = memory_limit_bytes()
+    limit, _ = memory_limit_bytes()
+    if status == L.TRAJECTORY_FULL:   # sized exactly before the run (trajectory_capacity): a bug if full
+        raise SimulationError(fault_message(run, status))
     if limit is not None and in_use + grown.nbytes - full.nbytes > limit:
-        raise SimulationError(f"{fault_message(run, status)}: growing it to {grown.shape[0]} rows would take the "
-                              f"recordings to {(in_use + grown.nbytes - full.nbytes) / 1e6:.0f} MB, beyond the "
-                              f"memory limit ({source})")
+        run.recordings.counts[L.RC_DROP_WHEN_FULL] = 1
+        return run
     grown[:full.shape[0]] = full
     return KernelRun(derived=run.derived, flags=run.flags, params=run.params, state=run.state,
                      recordings=run.recordings._replace(**{field: grown}), origin=run.origin)
@@ -482,4 +489,18 @@ def to_dataset(scene: Scene, run: KernelRun, wall_s: float) -> xr.Dataset:
     }
     if o.impacts:
         attrs["impact_count_note"] = "-1 marks transient periods, in which impacts were not recorded"
+    attrs.update(_not_kept_attrs(rec))
     return make_dataset(data, coords, attrs)
+
+
+def _not_kept_attrs(rec: L.Recordings) -> dict[str, object]:
+    """How many episodes and impacts a full buffer could not keep once the memory limit was
+    reached, and the time of the first (granpipe.kernels.recorders.dropped); none: no attribute."""
+    attrs: dict[str, object] = {}
+    for kind, count, first in (("episodes", L.RC_EPISODES_DROPPED, L.FT_FIRST_EPISODE_DROPPED),
+                               ("impacts", L.RC_PEAKS_DROPPED, L.FT_FIRST_PEAK_DROPPED)):
+        if rec.counts[count]:
+            attrs[f"{kind}_not_kept"] = int(rec.counts[count])
+            attrs[f"{kind}_not_kept_from_s"] = float(rec.fault[first])
+            attrs[f"{kind}_not_kept_reason"] = "the buffer was full and growing it would pass the memory limit"
+    return attrs

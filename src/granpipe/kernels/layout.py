@@ -162,12 +162,17 @@ RC_PEAKS = 1
 RC_SAMPLES = 2
 RC_STATUS = 3            # OK or the fault that stopped the run
 RC_FAULT_INDEX = 4       # grain or contact index of a fault
-NRC = 5
+RC_DROP_WHEN_FULL = 5    # 1: a full episode or impact buffer counts what it cannot keep (memory limit reached)
+RC_EPISODES_DROPPED = 6  # episodes not kept
+RC_PEAKS_DROPPED = 7     # impacts not kept
+NRC = 8
 
 # Recordings.fault: float64[NFT]
 FT_TIME = 0
 FT_VALUE = 1
-NFT = 2
+FT_FIRST_EPISODE_DROPPED = 2   # time [s] of the first episode not kept
+FT_FIRST_PEAK_DROPPED = 3      # time [s] of the first impact not kept
+NFT = 4
 
 # status codes
 OK = 0

@@ -3,7 +3,10 @@
 Arrays in, arrays out, no I/O (layouts in :mod:`granpipe.kernels.layout`).
 A full buffer or a fault sets a status code (:func:`fail`, with the one
 classification of overlap faults and the one finiteness check) and the
-kernel stops: nothing is dropped.
+kernel stops, so that the caller can grow the buffer and retake the call;
+only once growing would pass the memory limit does the caller set
+RC_DROP_WHEN_FULL, and a full buffer then counts what it cannot keep and
+when that began (:func:`dropped`) while the run goes on.
 
 Impact counting (SPEC section 3): two impacts at a wall can merge into one
 contact that never fully separates, so impacts are wall-force peaks, not
@@ -23,10 +26,11 @@ from granpipe.kernels import NO_REFCOUNT
 from granpipe.kernels.layout import (
     CS_ENTRY_SPEED, CS_MAX_OVERLAP, CS_PEAK_FORCE, CS_PEAK_TIME, CS_PHASE, CS_START, EP_CONTACT,
     EP_END, EP_ENTRY_SPEED, EP_EXIT_SPEED, EP_MAX_OVERLAP, EP_PEAK_FORCE, EP_PEAK_TIME, EP_START,
-    EPISODES_FULL, FT_TIME, FT_VALUE, IMPACTS_FULL, KS_NEXT_SAMPLE, NOT_FINITE, OK, ORDER_VIOLATED,
-    OUTSIDE_TUBE, OVERLAP_TOO_LARGE, PHASE_OPEN, PK_FORCE, PK_TIME, PK_WALL, PS_CAND_FORCE,
-    PS_CAND_TIME, PS_TRACKING, PS_VALLEY, RC_EPISODES, RC_FAULT_INDEX, RC_PEAKS, RC_SAMPLES,
-    RC_STATUS, SC_WINDOW, TRAJECTORY_FULL,
+    EPISODES_FULL, FT_FIRST_EPISODE_DROPPED, FT_FIRST_PEAK_DROPPED, FT_TIME, FT_VALUE, IMPACTS_FULL,
+    KS_NEXT_SAMPLE, NOT_FINITE, OK, ORDER_VIOLATED, OUTSIDE_TUBE, OVERLAP_TOO_LARGE, PHASE_OPEN,
+    PK_FORCE, PK_TIME, PK_WALL, PS_CAND_FORCE, PS_CAND_TIME, PS_TRACKING, PS_VALLEY, RC_DROP_WHEN_FULL,
+    RC_EPISODES, RC_EPISODES_DROPPED, RC_FAULT_INDEX, RC_PEAKS, RC_PEAKS_DROPPED, RC_SAMPLES, RC_STATUS,
+    SC_WINDOW, TRAJECTORY_FULL,
 )
 
 
@@ -38,6 +42,18 @@ def fail(rec, status, index, time_s, value):
         rec.counts[RC_FAULT_INDEX] = index
         rec.fault[FT_TIME] = time_s
         rec.fault[FT_VALUE] = value
+
+
+@njit(cache=True, **NO_REFCOUNT)
+def dropped(rec, count_slot, first_time_slot, time_s):
+    """Count an event that a full buffer cannot keep; True where the run must
+    stop instead (the caller has not allowed dropping: it grows the buffer)."""
+    if rec.counts[RC_DROP_WHEN_FULL] == 0:
+        return True
+    if rec.counts[count_slot] == 0:
+        rec.fault[first_time_slot] = time_s
+    rec.counts[count_slot] += 1
+    return False
 
 
 @njit(cache=True, **NO_REFCOUNT)
@@ -99,7 +115,8 @@ def close_episode(cs, c, end_s, exit_speed, record, rec):
     episodes = rec.episodes
     k = rec.counts[RC_EPISODES]
     if k >= episodes.shape[0]:
-        fail(rec, EPISODES_FULL, c, end_s, k)
+        if dropped(rec, RC_EPISODES_DROPPED, FT_FIRST_EPISODE_DROPPED, end_s):
+            fail(rec, EPISODES_FULL, c, end_s, k)
         return
     episodes[k, EP_CONTACT] = c
     episodes[k, EP_START] = cs[c, CS_START]
@@ -126,7 +143,8 @@ def follow_wall_force(ps, w, t, force, drop_ratio, record, rec):
                 peaks = rec.peaks
                 k = rec.counts[RC_PEAKS]
                 if k >= peaks.shape[0]:
-                    fail(rec, IMPACTS_FULL, w, t, k)
+                    if dropped(rec, RC_PEAKS_DROPPED, FT_FIRST_PEAK_DROPPED, ps[w, PS_CAND_TIME]):
+                        fail(rec, IMPACTS_FULL, w, t, k)
                     return
                 peaks[k, PK_WALL] = w
                 peaks[k, PK_TIME] = ps[w, PS_CAND_TIME]
