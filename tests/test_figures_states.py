@@ -79,14 +79,18 @@ def test_fig5_state_points_carry_their_fractions(coexisting):
 
 def test_fig5_renders_states_sweeps_and_the_paper_protocol(coexisting):
     fig = fig5_energy.plot(coexisting)
-    ax = fig.axes[0]
-    crosses = [line for line in ax.get_lines() if line.get_marker() == "x"]
-    assert len(crosses) == 2              # the paper's protocol, one per N
-    expected = coexisting["replica_E_t"].sel(replica=0, phi=0.5, N=3, f=50.0).values / 9 * 1e3
-    assert any(np.allclose(line.get_ydata(), expected) for line in crosses)
-    # master equation: n = 1..N for each N (2 + 3 lines) in (a), one collapse curve in (b)
-    assert sum(line.get_linestyle() == "--" for line in ax.get_lines()) == 5
-    assert sum(line.get_linestyle() == "--" for line in fig.axes[1].get_lines()) == 1
+    panels = {ax.get_title(): ax for ax in fig.axes}
+    assert set(panels) == {"(a) N = 2", "(a) N = 3", "(b) energy per resonant grain, n > 0"}
+    for n_grains in (2, 3):
+        ax = panels[f"(a) N = {n_grains}"]
+        crosses = [line for line in ax.get_lines() if line.get_marker() == "x"]
+        assert len(crosses) == 1              # the paper's protocol
+        expected = coexisting["replica_E_t"].sel(replica=0, phi=0.5, N=n_grains, f=50.0).values / n_grains**2 * 1e3
+        np.testing.assert_allclose(crosses[0].get_ydata(), expected)
+        # master equation: n = 1..N
+        assert sum(line.get_linestyle() == "--" for line in ax.get_lines()) == n_grains
+    # one collapse curve in (b)
+    assert sum(line.get_linestyle() == "--" for line in panels["(b) energy per resonant grain, n > 0"].get_lines()) == 1
 
 
 @pytest.fixture(scope="module")
@@ -122,3 +126,43 @@ def test_fig6_renders_the_most_probable_n(diagram):
     fig = fig6_phase_diagram_phi.plot(states)
     texts = sorted(t.get_text() for t in fig.axes[0].texts)
     assert texts == ["+", "+", "0", "II", "III"]
+
+
+def test_fig7_panels_each_span_their_own_gamma_range():
+    """f = 25 Hz simulated at Gamma 16 and 20 only, f = 50 Hz up to 24: each panel's y range
+    is its own grid's (half a step beyond its ends), not the union of both."""
+    plans = {16.0: [DISORDERED_RUN] * 2, 20.0: [LOCKED2] * 2, 24.0: [LOCKED3] * 2}
+    summaries = []
+    for f, gammas in ((25.0, (16.0, 20.0)), (50.0, (16.0, 20.0, 24.0))):
+        for gamma in gammas:
+            scene = synthetic_scene(N=3, Gamma=gamma, f=f)
+            summaries += [summary_of(scene, b, seed=r + int(gamma), replica=r) for r, b in enumerate(plans[gamma])]
+    fig = fig7_phase_diagram_N.plot(aggregate_states(summaries))
+    assert fig.axes[0].get_ylim() == pytest.approx((14.0, 22.0))
+    assert fig.axes[1].get_ylim() == pytest.approx((14.0, 26.0))
+    assert "2 replicas a point" in fig._suptitle.get_text()
+
+
+def test_plural_says_one_replica():
+    from granpipe.wording import plural
+
+    assert plural(1, "replica") == "1 replica"
+    assert plural(2, "replica") == "2 replicas"
+    assert plural(0, "run") == "0 runs"
+
+
+def test_fig8_labels_of_neighbouring_settings_do_not_overlap():
+    """32 and 40 steps a contact cost and err about the same: their labels take different places."""
+    from granpipe.figures import fig8_accuracy_cost, new_figure
+
+    fig, ax = new_figure(4.0, 3.0)
+    ax.plot([2.2e-4, 2.3e-4, 1e-3], [2.0e-7, 2.2e-7, 1e-9], "o")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    items = [(2.2e-4, 2.0e-7, "32/contact", "r"), (2.3e-4, 2.2e-7, "40/contact", "r"), (1e-3, 1e-9, "64/contact", "r")]
+    boxes = fig8_accuracy_cost.label_boxes(ax, items)
+    (a, b, c) = boxes
+    assert a[4] != b[4]                                   # the second moved
+    overlap = a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
+    assert not overlap
+    assert c[4] == fig8_accuracy_cost.LABEL_OFFSETS_PT[0]  # a lone label keeps the first place

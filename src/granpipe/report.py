@@ -18,6 +18,10 @@ fig6, fig7        points, modes found, coexistence, unresolved starts    the stu
 fig8_accuracy     each setting's errors and cost                         results/accuracy/...nc
 fig9_hysteresis   the sweeps' modes in order, coexistence ranges,        coexistence states
                   mode I, where the paper's start is in a minority       (granpipe.analysis.answer)
+fig10_occupation  per N: the mean level and the most occupied level       results/sweeps/occupation.nc
+                  per Gamma with intervals, onsets, the paper's start
+fig11_residence   per N: residence range, switch rate, where no run       results/sweeps/occupation.nc
+                  switched and the lifetime bound there
 ================  =====================================================  =========================
 
 :func:`clip_page` writes the page that shows a clip (a GIF) in the report:
@@ -43,6 +47,7 @@ from granpipe.analysis import answer
 from granpipe.analysis.phase import WALLS
 from granpipe.analysis.sweep import final_state_view
 from granpipe.tempfiles import temporary_path
+from granpipe.wording import plural
 
 ROMAN = ("0", "I", "II", "III", "IV", "V", "VI", "VII", "VIII", "IX", "X")
 
@@ -104,8 +109,8 @@ def fig3_numbers(fit: xr.Dataset) -> str:
         lines.append(
             f"{wall} wall: theta_c = ({number(one['phase_fit_intercept'], 4)} +- "
             f"{number(one['phase_fit_intercept_stderr'], 2)}) + ({number(one['phase_fit_slope'], 4)} +- "
-            f"{number(one['phase_fit_slope_stderr'], 2)}) Gamma, from {int(one['phase_fit_points'])} locked "
-            f"points with Gamma in [{number(one['phase_fit_Gamma_min'])}, {number(one['phase_fit_Gamma_max'])}]")
+            f"{number(one['phase_fit_slope_stderr'], 2)}) Gamma, from {plural(one['phase_fit_points'], 'locked point')} "
+            f"with Gamma in [{number(one['phase_fit_Gamma_min'])}, {number(one['phase_fit_Gamma_max'])}]")
     return "The linear fits (periods; +-: one standard error):\n\n" + bullets(lines)
 
 
@@ -157,15 +162,15 @@ def _states_lines(states: xr.Dataset, over: str) -> list[str]:
         several = int((np.nan_to_num(one["states_found"].values) > 1).sum())
         modes = sorted({int(n_of[k]) for k in np.flatnonzero(found.reshape(-1, found.shape[-1]).any(axis=0))})
         unresolved = np.nanmean(one["unresolved_fraction"].values)
-        lines.append(f"{over} = {value:g}: {points} points; n found: "
+        lines.append(f"{over} = {value:g}: {plural(points, 'point')}; n found: "
                      f"{', '.join(mode_name(n) for n in modes) or 'none'}; two or more states at "
-                     f"{several} points; {100 * unresolved:.0f} % of the starts unresolved")
+                     f"{plural(several, 'point')}; {100 * unresolved:.0f} % of the starts unresolved")
     return lines
 
 
 def phase_diagram_numbers(states: xr.Dataset, over: str) -> str:
     replicas = int(np.nanmax(states["replicas"].values))
-    return f"From {replicas} starts a point:\n\n" + bullets(_states_lines(states, over))
+    return f"From {plural(replicas, 'start')} a point:\n\n" + bullets(_states_lines(states, over))
 
 
 def fig8_numbers(ladder: xr.Dataset) -> str:
@@ -179,7 +184,7 @@ def fig8_numbers(ladder: xr.Dataset) -> str:
             f"[{number(one['steady_energy_error_low'], 2)}, {number(one['steady_energy_error_high'], 2)}], "
             f"phase error {number(one['steady_phase_error'], 2)}, state-fraction distance "
             f"{number(one['steady_fraction_distance'], 2)} (unresolvable below "
-            f"{number(one['steady_fraction_distance_null'], 2)}), {int(one['steady_replicas'])} starts, "
+            f"{number(one['steady_fraction_distance_null'], 2)}), {plural(one['steady_replicas'], 'start')}, "
             f"{number(one['steady_wall_clock'], 2)} s a run")
     worst = ladder["collision_duration_error"].max("collision_case")
     for s in ladder["collision_setting"].values:
@@ -190,6 +195,66 @@ def fig8_numbers(ladder: xr.Dataset) -> str:
         lines.append(f"single collision, {setting}: worst duration error {number(worst.sel(collision_setting=s), 2)}")
     return (f"Steady state at Gamma = {ladder.attrs['Gamma']:g}, N = {ladder.attrs['N']}, against "
             f"{ladder.attrs['reference_contact_steps']} event steps (95 % bootstrap intervals):\n\n" + bullets(lines))
+
+
+def _interval(value: float, low: float, high: float, digits: int = 2) -> str:
+    return f"{number(value, digits)} [{number(low, digits)}, {number(high, digits)}]"
+
+
+def _at_points(occ: xr.Dataset):
+    """(N, [(Gamma, the point's Dataset)]) for every N of an occupation Dataset at its first (phi, f)."""
+    phi, f = float(occ["phi"].values[0]), float(occ["f"].values[0])
+    for n_grains in occ["N"].values:
+        one = occ.sel(phi=phi, f=f, N=n_grains)
+        points = [(float(g), one.sel(Gamma=g)) for g in one["Gamma"].values if np.isfinite(one["runs"].sel(Gamma=g))]
+        yield int(n_grains), points
+
+
+def fig10_numbers(occ: xr.Dataset) -> str:
+    """Per N: each Gamma's mean level and its two most occupied levels with 95 % intervals,
+    the onsets, and where the paper's start sits (granpipe.analysis.occupation)."""
+    lines = []
+    for n_grains, points in _at_points(occ):
+        parts = []
+        for gamma, p in points:
+            share = p["occupation"].values[: n_grains + 1]
+            top = [int(k) for k in np.argsort(-np.nan_to_num(share))[:2] if share[k] > 0]
+            shares = ", ".join(
+                f"{mode_name(k)} {_interval(100 * share[k], 100 * float(p['occupation_low'][k]), 100 * float(p['occupation_high'][k]))} %"
+                for k in top)
+            parts.append(f"Gamma {gamma:g}: mean n {number(float(p['mean_level']), 3)}; {shares}")
+        onsets = [f"{mode_name(n)} at {_interval(float(o), float(lo), float(hi), 3)}"
+                  for n, (o, lo, hi) in enumerate(zip(*(occ[v].sel(N=n_grains).values.ravel()[: n_grains + 1]
+                                                          for v in ("onset_Gamma", "onset_Gamma_low", "onset_Gamma_high"))))
+                  if np.isfinite(o)]
+        runs = int(np.nanmax([float(p["runs"]) for _, p in points])) if points else 0
+        periods = int(np.nanmax([float(p["run_periods"]) for _, p in points])) if points else 0
+        lines.append(f"N = {n_grains} ({plural(runs, 'run')} of {periods} periods a point): " + "; ".join(parts)
+                     + f". Onsets (occupation above the level below's, 95 % bootstrap): {', '.join(onsets) or 'none'}")
+    return ("Time in each level (% of the analysed time, 95 % block-bootstrap intervals), "
+            "granpipe.analysis.occupation:\n\n" + bullets(lines))
+
+
+def fig11_numbers(occ: xr.Dataset) -> str:
+    """Per N: the residence times' range, the switch rates, and the points where no run switched
+    with the lifetime bound that gives."""
+    lines = []
+    for n_grains, points in _at_points(occ):
+        taus = [float(t) for _, p in points for t in p["residence_time"].values[: n_grains + 1] if np.isfinite(t)]
+        rates = [float(p["switch_rate"]) for _, p in points]
+        quiet = [(g, float(np.nanmax(np.where(np.nan_to_num(p["time_in_level"].values) > 0,
+                                               p["residence_time_lower_bound"].values, np.nan))))
+                 for g, p in points if bool(p["no_switch"])]
+        text = (f"N = {n_grains}: residence {number(min(taus), 2)} to {number(max(taus), 2)} periods"
+                if taus else f"N = {n_grains}: no residence ended within a run")
+        text += (f"; {number(min(rates), 2)} to {number(max(rates), 2)} switches per 1000 periods" if rates else "")
+        text += ("; no switch at Gamma " + ", ".join(f"{g:g} (lifetime > {number(b, 2)} periods, 95 %)"
+                                                     for g, b in quiet) if quiet else "; a switch at every point")
+        lines.append(text)
+    dwell = occ.attrs.get("continuation_dwell_periods")
+    tail = f" The continuation step is {dwell} periods." if dwell is not None else ""
+    return ("Mean residence times (exponential fit with censoring, exact 95 % intervals):\n\n"
+            + bullets(lines) + tail + "\n")
 
 
 def _ranges(runs: Sequence[Mapping]) -> str:
@@ -214,7 +279,7 @@ def fig9_numbers(states: xr.Dataset) -> str:
             f"{'found at Gamma ' + ', '.join(f'{g:g}' for g in mode_one) if mode_one else 'never found'}"
             f"{f' (by replicas: {by_replicas})' if mode_one else ''}; "
             f"the paper's start lands in a minority state at Gamma {minority}")
-    return (f"The sweeps and the replicas ({result['replicas']} starts a point; phi = {result['phi']:g}, "
+    return (f"The sweeps and the replicas ({plural(result['replicas'], 'start')} a point; phi = {result['phi']:g}, "
             f"f = {result['f']:g} Hz), granpipe.analysis.answer:\n\n" + bullets(lines))
 
 

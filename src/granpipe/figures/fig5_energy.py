@@ -1,7 +1,7 @@
 """Fig. 5: time-averaged chain energy E_t / N^2 versus Gamma, N = 2..5, every
 state found at each point; and E_t / (n N^2) versus A / (N d) for all states.
 
-(a) Each disc is a state found at a point (granpipe.analysis.states): its
+(a) One panel per chain length N. Each disc is a state found at a point (granpipe.analysis.states): its
 area is proportional to the fraction of the replicas that end in it; a state
 found only by a seed or a continuation step (fraction 0) is a small ring.
 The thin lines are the continuation sweeps (solid: up in Gamma, dotted:
@@ -23,6 +23,7 @@ from matplotlib.lines import Line2D
 
 from granpipe import physics
 from granpipe.figures import new_figure, roman, sweep_scene
+from granpipe.wording import plural
 
 AREA_FULL = 60.0
 """Marker area [pt^2] of a state that holds every replica."""
@@ -74,6 +75,7 @@ def _panel_a(ax, states, paper, scene, at, colour):
         ax.plot(fine, e, "--", color=colour, lw=0.5, alpha=0.7, zorder=1)
         ax.annotate(roman(n), (fine[-1], e[-1]), xytext=(2, 0), textcoords="offset points", fontsize=5.5,
                     color=colour, va="center")
+    ax.margins(x=0.1)     # room for the numerals at the right end
 
 
 def _panel_b(ax, states, scene, at, colour):
@@ -98,33 +100,36 @@ def _collapse_curve(ax, scene, phi, f):
 def plot(states, paper=None):
     """``states``: granpipe.analysis.aggregate_states over Gamma and N at one (phi, f);
     ``paper``: the sweep of the paper's protocol (granpipe.analysis.aggregate, its own
-    Gamma grid), whose final states are the crosses; without it, replica 0 of ``states``."""
+    Gamma grid), whose final states are the crosses; without it, replica 0 of ``states``.
+    Panels (a) one per N, left to right, then (b) for all chains."""
     scene = sweep_scene(states)
     phi, f = (float(states[dim].values[0]) for dim in ("phi", "f"))
-    fig, (ax, ax_b) = new_figure(9.5, 4.4, ncols=2, width_ratios=[1.6, 1])
-    for k, n_grains in enumerate(states["N"].values):
-        at = {"phi": phi, "N": int(n_grains), "f": f}
+    sizes = [int(n) for n in states["N"].values]
+    fig, axes = new_figure(2.4 * len(sizes) + 3.2, 4.0, ncols=len(sizes) + 1,
+                           width_ratios=[1.0] * len(sizes) + [1.3])
+    axes = np.atleast_1d(axes)
+    panels_a, ax_b = axes[:-1], axes[-1]
+    for k, (ax, n_grains) in enumerate(zip(panels_a, sizes)):
+        at = {"phi": phi, "N": n_grains, "f": f}
         _panel_a(ax, states, paper, scene, at, f"C{k}")
         _panel_b(ax_b, states, scene, at, f"C{k}")
+        ax.set_title(f"(a) N = {n_grains}")
+        ax.set_xlabel(r"$\Gamma = A(2\pi f)^2/g$")
     _collapse_curve(ax_b, scene, phi, f)
-    legend = [Line2D([], [], ls="", marker="o", color=f"C{k}", alpha=0.55, label=f"N = {int(n)}")
-              for k, n in enumerate(states["N"].values)]
-    legend += [Line2D([], [], ls="", marker="o", ms=np.sqrt(AREA_FULL), color="0.5", alpha=0.55,
-                      label="a state; area: fraction of replicas"),
-               Line2D([], [], ls="", marker="o", mfc="none", color="0.5", label="found by seed or sweep only"),
-               Line2D([], [], color="0.3", lw=0.7, label="continuation up"),
-               Line2D([], [], color="0.3", lw=0.7, ls=":", label="continuation down"),
-               Line2D([], [], ls="", marker="x", color="k", label="paper's protocol (one start)"),
-               Line2D([], [], ls="--", color="0.3", lw=0.5, label="master equation, n = I, II, ...")]
-    ax.legend(handles=legend, loc="upper left", fontsize=6, ncols=2)
-    ax.set_xlabel(r"dimensionless acceleration $\Gamma = A(2\pi f)^2/g$")
-    ax.set_ylabel(r"$E_t / N^2$ (mJ)")
-    ax.set_title("(a) every state found at each point")
+    legend = [Line2D([], [], ls="", marker="o", ms=np.sqrt(AREA_FULL), color="0.5", alpha=0.55,
+                     label="a state; area: fraction of replicas"),
+              Line2D([], [], ls="", marker="o", mfc="none", color="0.5", label="found by seed or sweep only"),
+              Line2D([], [], color="0.3", lw=0.7, label="continuation up"),
+              Line2D([], [], color="0.3", lw=0.7, ls=":", label="continuation down"),
+              Line2D([], [], ls="", marker="x", color="k", label="paper's protocol (one start)"),
+              Line2D([], [], ls="--", color="0.3", lw=0.5, label="master equation, n = I, II, ...")]
+    fig.legend(handles=legend, loc="outside lower center", ncols=6, fontsize=6.5)
+    panels_a[0].set_ylabel(r"$E_t / N^2$ (mJ)")
     ax_b.set_xlabel("relative amplitude A / (N d)")
     ax_b.set_ylabel(r"$E_t / (n N^2)$ (mJ)")
-    ax_b.set_title("(b) energy per resonant grain, all states with n > 0")
+    ax_b.set_title("(b) energy per resonant grain, n > 0")
     ax_b.legend(loc="upper left", fontsize=6.5)
     replicas = int(np.nanmax(states["replicas"].values))
     fig.suptitle(f"Time-averaged chain energy of each state, $\\phi$ = {phi:g}, f = {f:g} Hz, "
-                 f"{replicas} replicas a point")
+                 f"{plural(replicas, 'replica')} a point")
     return fig

@@ -20,6 +20,7 @@ from granpipe.analysis.states import n_probabilities, paper_protocol_n
 from granpipe.figures import mode_label, new_figure, roman
 from granpipe.figures.fig7_phase_diagram_N import PAPER_STYLE
 from granpipe.figures.phase_cells import cell_edges, draw_boundary, draw_cells, half_crossing
+from granpipe.wording import plural
 
 
 def plot(states):
@@ -54,7 +55,7 @@ def plot(states):
     ax.set_xlabel(r"filling fraction $\phi = N d / L$")
     ax.set_ylabel(r"dimensionless acceleration $\Gamma = A(2\pi f)^2/g$")
     replicas = int(np.nanmax(states["replicas"].values))
-    ax.set_title(f"Most probable mode n, N = {n_grains}, f = {f:g} Hz, {replicas} replicas a point")
+    ax.set_title(f"Most probable mode n, N = {n_grains}, f = {f:g} Hz, {plural(replicas, 'replica')} a point")
     handles = [Patch(color=palette[k], label=mode_label(k, n_grains)) for k in range(n_grains + 1)]
     handles += [Line2D([], [], color="k", label="P(n > 0) = 1/2"),
                 Line2D([], [], color="k", ls="--", label=f"P(n = {n_grains}) = 1/2"),

@@ -7,7 +7,8 @@ one. Black lines are the mode boundaries drawn from probabilities: solid
 where P(PRM) + P(CRM), the probability of any resonance, crosses 1/2; dashed
 where P(CRM) crosses 1/2. Magenta dotted: the same boundaries for the paper's
 protocol (one run from the paper's start). Hatched: most replicas are still
-unresolved at the end of the run.
+unresolved at the end of the run. Each panel spans the Gamma range simulated
+at its frequency.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from granpipe.analysis.modes import MODES
 from granpipe.analysis.states import mode_probabilities, paper_protocol_n
 from granpipe.figures import new_figure
 from granpipe.figures.phase_cells import draw_boundary, draw_cells, half_crossing
+from granpipe.wording import plural
 
 COLOURS = ("0.7", "#4292c6", "#ef3b2c")
 """One per mode, in the order of granpipe.analysis.modes.MODES (NRM, PRM, CRM)."""
@@ -64,14 +66,16 @@ def plot(states):
     """``states``: granpipe.analysis.aggregate_states over Gamma, N and f at one phi."""
     phi = float(states["phi"].values[0])
     freqs = states["f"].values
-    fig, axes = new_figure(3.4 * len(freqs), 4.0, ncols=len(freqs), sharey=True, squeeze=False)
+    # each panel its own Gamma range: the frequencies are simulated on different grids
+    fig, axes = new_figure(3.4 * len(freqs), 4.0, ncols=len(freqs), squeeze=False)
     sizes = states["N"].values
     for ax, f in zip(axes[0], freqs):
         draw_panel(ax, sizes, panel_arrays(states, phi, f))
         ax.set_title(f"f = {float(f):g} Hz")
         ax.set_xlabel("number of grains N")
         ax.set_xticks(sizes)
-    axes[0, 0].set_ylabel(r"dimensionless acceleration $\Gamma = A(2\pi f)^2/g$")
+    for ax in axes[0]:
+        ax.set_ylabel(r"dimensionless acceleration $\Gamma = A(2\pi f)^2/g$")
     handles = [Patch(color=c, label=f"most probable: {m}") for c, m in zip(COLOURS, MODES)]
     handles += [Line2D([], [], color="k", label="P(PRM or CRM) = 1/2"),
                 Line2D([], [], color="k", ls="--", label="P(CRM) = 1/2"),
@@ -79,6 +83,6 @@ def plot(states):
                 Patch(facecolor="white", edgecolor="0.35", hatch="////", lw=0, label="most replicas unresolved")]
     fig.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=6.5)
     replicas = int(np.nanmax(states["replicas"].values))
-    fig.suptitle(f"Resonant modes of chains of N grains, $\\phi$ = {phi:g}, {replicas} replicas a point "
+    fig.suptitle(f"Resonant modes of chains of N grains, $\\phi$ = {phi:g}, {plural(replicas, 'replica')} a point "
                  "(faded: the mode holds fewer of them; numerals: states found)")
     return fig

@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from granpipe.figures import new_figure
+from granpipe.wording import plural
 
 COLOURS = {"verlet": "tab:blue", "event": "tab:red"}
 COLLISION_ERRORS = {"collision_duration_error": ("duration", "o"),
@@ -46,9 +47,51 @@ def _positive(values):
     return np.where(values > 0, values, np.nan)
 
 
+LABEL_OFFSETS_PT = ((3, 3), (3, -9), (-3, 3), (-3, -9), (3, 9), (3, -15))
+"""Where a setting's label may go, relative to its point [pt], in order of preference;
+a negative x puts the label to the left of the point."""
+LABEL_FONT_PT = 5.5
+
+
+def label_boxes(ax, items, font_pt: float = LABEL_FONT_PT) -> list[tuple[float, float, float, float, tuple]]:
+    """(left, bottom, right, top) in pixels and the chosen offset of each finite item
+    (x, y, text, colour): the first offset whose box, estimated from the font size
+    (0.6 em a character), overlaps no box placed before, else the first. Neighbouring
+    settings (32 and 40 steps a contact) cost about the same and err about the same,
+    so their labels would otherwise sit on each other."""
+    ax.get_xlim(), ax.get_ylim()               # apply any pending autoscaling
+    px_per_pt = ax.figure.dpi / 72.0
+    placed = []
+    for x, y, text, _ in items:
+        if not (np.isfinite(x) and np.isfinite(y)):
+            continue
+        px, py = ax.transData.transform((x, y))
+        width, height = 0.6 * font_pt * len(text) * px_per_pt, font_pt * px_per_pt
+
+        def box(offset):
+            dx, dy = offset[0] * px_per_pt, offset[1] * px_per_pt
+            left = px + dx if dx >= 0 else px + dx - width
+            return (left, py + dy, left + width, py + dy + height, offset)
+
+        free = [b for b in map(box, LABEL_OFFSETS_PT)
+                if not any(b[0] < p[2] and p[0] < b[2] and b[1] < p[3] and p[1] < b[3] for p in placed)]
+        placed.append(free[0] if free else box(LABEL_OFFSETS_PT[0]))
+    return placed
+
+
+def place_labels(ax, items, font_pt: float = LABEL_FONT_PT) -> None:
+    """Annotate each finite item (x, y, text, colour) where :func:`label_boxes` puts it."""
+    finite = [item for item in items if np.isfinite(item[0]) and np.isfinite(item[1])]
+    for (x, y, text, colour), box in zip(finite, label_boxes(ax, finite, font_pt)):
+        offset = box[4]
+        ax.annotate(text, (x, y), xytext=offset, textcoords="offset points", fontsize=font_pt, color=colour,
+                    ha="left" if offset[0] >= 0 else "right", va="bottom")
+
+
 def _panel(ax, ladder, prefix, cost, errors):
     integrator = ladder[f"{prefix}_integrator"].values
     labels = _setting_labels(ladder, prefix)
+    items = []
     for name in ("verlet", "event"):
         use = integrator == name
         if not use.any():
@@ -64,11 +107,10 @@ def _panel(ax, ladder, prefix, cost, errors):
                 low, high = ladder[f"{var}_low"].values[order], ladder[f"{var}_high"].values[order]
                 ax.vlines(cost[order], _positive(low), _positive(high), color=COLOURS[name], lw=0.6)
             if k == 0:
-                for i in order:
-                    ax.annotate(labels[i], (cost[i], error[i]), xytext=(3, 3), textcoords="offset points",
-                                fontsize=5.5, color=COLOURS[name])
+                items += [(cost[i], error[i], labels[i], COLOURS[name]) for i in order]
     ax.set_xscale("log")
     ax.set_yscale("log")
+    place_labels(ax, items)
     for name, colour in COLOURS.items():
         ax.plot([], [], color=colour, lw=1.5, label=name)
     for kind, marker in errors.values():
@@ -96,7 +138,7 @@ def plot(ladder):
     _panel(ax_b, ladder, "steady", steady_cost, STEADY_ERRORS)
     ax_b.set_xlabel("wall time per 1000 periods of one run (s)")
     ax_b.set_ylabel("error against the reference (95 % bootstrap intervals)")
-    ax_b.set_title(f"(b) steady state over {int(ladder.attrs['replicas'])} starts, {_point_label(ladder.attrs)}",
+    ax_b.set_title(f"(b) steady state over {plural(ladder.attrs['replicas'], 'start')}, {_point_label(ladder.attrs)}",
                    fontsize=8)
     fig.suptitle("What accuracy costs: Verlet (fixed step dt) and event (steps per contact)")
     return fig
