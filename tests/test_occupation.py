@@ -322,3 +322,34 @@ def test_a_simulated_run_switches_from_three_to_four(switching_run):
     stats = occ.point_statistics([states], 5, draws=50)
     assert stats.switches >= 1 and stats.transitions[3, 4] >= 1
     assert stats.occupation[3] + stats.occupation[4] > 0.95
+
+
+def test_snapshot_distance_and_the_noise_floor():
+    occupation = np.array([0.0, 0.0, 0.6, 0.4])
+    snap = np.array([[0.0, 0.0, 0.6, 0.4], [0.0, 0.0, 0.0, 1.0], [np.nan] * 4])
+    d = occ.snapshot_distance(snap, occupation * 0.9)     # renormalised: the unresolved tenth aside
+    np.testing.assert_allclose(d[:2], [0.0, 0.6], atol=1e-12)
+    assert math.isnan(d[2])
+    # against the exact binomial mean |p_hat - p| for two levels, K = 50
+    k, p = 50, 0.6
+    j = np.arange(k + 1)
+    exact = float(np.sum(scipy.stats.binom.pmf(j, k, p) * np.abs(j / k - p)))   # TV = |p_hat - p| for two levels
+    assert occ.snapshot_noise(k, np.array([p, 1 - p])) == pytest.approx(exact, rel=0.05)
+
+
+def test_hysteresis_widths_against_the_dwell():
+    import xarray as xr
+
+    gamma = np.arange(15.0, 23.0)
+    def branches(up, down):
+        values = np.array([up, down], float)[:, :, None, None, None]
+        return xr.Dataset({"branch_n_resonant": (("direction", "Gamma", "phi", "N", "f"), values)},
+                          coords={"direction": ["up", "down"], "Gamma": gamma, "phi": [0.5], "N": [5], "f": [50.0]})
+    wide = branches([0, 0, 2, 2, 3, 3, 4, 4], [0, 2, 3, 3, 4, 4, 4, 4])
+    closed = branches([0, 0, 2, 2, 3, 3, 4, 4], [0, 0, 2, 2, 3, 3, 4, 4])
+    ds = occ.hysteresis_widths({300: wide, 3000: closed})
+    assert ds["loop_width"].dims == ("continuation_dwell", "phi", "N", "f", "level")
+    np.testing.assert_allclose(ds["loop_width"].sel(continuation_dwell=300).values.ravel()[1:5], [1, 1, 2, 2])
+    np.testing.assert_allclose(ds["loop_width"].sel(continuation_dwell=3000).values.ravel()[2:5], [0, 0, 0])
+    assert ds["loop_area"].sel(continuation_dwell=3000).item() == 0.0
+    assert ds["loop_width"].attrs["units"] == "1" and ds["loop_area"].attrs["long_name"]

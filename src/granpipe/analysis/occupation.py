@@ -517,6 +517,29 @@ def snapshot_fractions(runs: Sequence[RunStates], n_grains: int,
     return out
 
 
+def snapshot_distance(snapshot: np.ndarray, occupation: np.ndarray) -> np.ndarray:
+    """Total-variation distance (period,) between the runs' fractions at each snapshot
+    period, (period, level), and the long-run occupation (level,) renormalised over the
+    resolved time: 0 where the snapshot already says what the long run does, 1 where
+    they share nothing."""
+    occupation = np.asarray(occupation, float)
+    total = np.nansum(occupation)
+    if not total > 0:
+        return np.full(len(snapshot), np.nan)
+    return 0.5 * np.nansum(np.abs(np.asarray(snapshot, float) - occupation / total), axis=1) \
+        + np.where(np.isfinite(np.asarray(snapshot, float)).any(axis=1), 0.0, np.nan)
+
+
+def snapshot_noise(runs: int, occupation: np.ndarray) -> float:
+    """The mean total-variation distance that ``runs`` independent draws from ``occupation``
+    itself reach (the multinomial's E|p_hat - p| summed, by its normal approximation
+    sqrt(2 p (1 - p) / (pi K)) per level, halved): a snapshot of K runs closer than this
+    to the occupation cannot be told from it."""
+    p = np.asarray(occupation, float)
+    p = p[np.isfinite(p)] / np.nansum(p)
+    return float(0.5 * np.sum(np.sqrt(2.0 * p * (1.0 - p) / (math.pi * runs))))
+
+
 # --- Goal 3 and 4 helpers ------------------------------------------------------------
 
 
@@ -581,6 +604,40 @@ def loop_widths(gamma: np.ndarray, n_up: np.ndarray, n_down: np.ndarray, n_grain
     return widths, area
 
 
+def hysteresis_widths(branches_by_dwell: Mapping[float, xr.Dataset]) -> xr.Dataset:
+    """Loop widths per level and loop areas against the continuation dwell: each value of
+    ``branches_by_dwell`` is a :func:`granpipe.analysis.states.aggregate_states` Dataset of
+    continuation sweeps (its ``branch_n_resonant``, (direction, Gamma, phi, N, f)) made
+    with that many periods a step; out: ``loop_width`` (dwell, phi, N, f, level) and
+    ``loop_area`` (dwell, phi, N, f) [Gamma], NaN where a sweep is missing."""
+    if not branches_by_dwell:
+        raise ValueError("hysteresis_widths needs the sweeps of at least one dwell")
+    dwells = np.array(sorted(branches_by_dwell), dtype=float)
+    first = branches_by_dwell[dwells[0]]
+    axes = {d: np.unique(np.concatenate([b[d].values for b in branches_by_dwell.values()]))
+            for d in ("phi", "N", "f")}
+    n_levels = int(axes["N"].max()) + 1
+    widths = np.full((len(dwells), len(axes["phi"]), len(axes["N"]), len(axes["f"]), n_levels), np.nan)
+    areas = np.full(widths.shape[:-1], np.nan)
+    for k, dwell in enumerate(dwells):
+        b = branches_by_dwell[dwell]
+        for i, phi in enumerate(axes["phi"]):
+            for j, n_grains in enumerate(axes["N"]):
+                for m, f in enumerate(axes["f"]):
+                    if phi not in b["phi"].values or n_grains not in b["N"].values or f not in b["f"].values:
+                        continue
+                    at = {"phi": phi, "N": n_grains, "f": f}
+                    up = b["branch_n_resonant"].sel(direction="up", **at).values
+                    down = b["branch_n_resonant"].sel(direction="down", **at).values
+                    w, area = loop_widths(b["Gamma"].values, up, down, int(n_grains))
+                    widths[k, i, j, m, : len(w)] = w
+                    areas[k, i, j, m] = area
+    coords = {"continuation_dwell": dwells, **axes, "level": np.arange(n_levels)}
+    return make_dataset({"loop_width": widths, "loop_area": areas}, coords, attrs={
+        "title": "granpipe hysteresis loop widths against the continuation dwell",
+        "scenes_of_first_dwell": first.attrs.get("scenes", "")})
+
+
 # --- the sweep Dataset -------------------------------------------------------------------
 
 _SWEEP = SWEEP_DIMS
@@ -623,6 +680,11 @@ _VARIABLES = (
     ("snapshot_fraction", ("snapshot_period", "level"), "1",
      "fraction of the runs in each level at the period",
      "over the runs whose level is resolved there; the paper's protocol counts at period 1000"),
+    ("snapshot_distance", ("snapshot_period",), "1",
+     "total-variation distance between the runs' fractions at the period and the occupation",
+     "occupation renormalised over the resolved time; compare with snapshot_noise"),
+    ("snapshot_noise", (), "1", "the distance that as many runs drawn from the occupation itself reach",
+     "a snapshot closer than this to the occupation cannot be told from it"),
     ("paper_protocol_level", (), "1", "level of run 0 (the paper's start) at period 1000",
      "-1: unresolved there, or no such run"),
 )
@@ -642,6 +704,13 @@ def _register() -> None:
     register("level", ("level",), "1", "resonance level n", "0: disordered (NRM, no grain in resonance)")
     register("level_to", ("level_to",), "1", "resonance level switched to")
     register("snapshot_period", ("snapshot_period",), "1", "period at which the runs' states are counted")
+    register("continuation_dwell", ("continuation_dwell",), "1", "periods a continuation step lasts")
+    register("loop_width", ("continuation_dwell", "phi", "N", "f", "level"), "1",
+             "width in Gamma of the hysteresis loop of the level",
+             "the Gamma where the up sweep first reaches the level minus the lowest Gamma the down "
+             "sweep keeps it to; NaN where a sweep never reaches it")
+    register("loop_area", ("continuation_dwell", "phi", "N", "f"), "1",
+             "area of the hysteresis loop, integral of (n_down - n_up) d Gamma")
     for name, dims, units, long_name, *description in _VARIABLES:
         register(name, _SWEEP + dims, units, long_name, *description)
     for name, dims, units, long_name, *description in _ONSET:
@@ -701,7 +770,10 @@ def _fill(out: dict, index: tuple, stats: PointStatistics, runs: Sequence[RunSta
     for name, values in per_level.items():
         out[name][index][:k] = values
     out["transition_count"][index][:k, :k] = stats.transitions
-    out["snapshot_fraction"][index][:, :k] = snapshot_fractions(runs, n_grains, snapshot_periods)
+    snapshot = snapshot_fractions(runs, n_grains, snapshot_periods)
+    out["snapshot_fraction"][index][:, :k] = snapshot
+    out["snapshot_distance"][index][:] = snapshot_distance(snapshot, stats.occupation)
+    out["snapshot_noise"][index] = snapshot_noise(len(runs), stats.occupation)
     resolved = stats.occupation.sum()
     scalars = {"unresolved_time_fraction": stats.unresolved,
                "mean_level": float(np.arange(k) @ stats.occupation / resolved) if resolved else math.nan,
