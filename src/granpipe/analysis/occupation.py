@@ -80,6 +80,39 @@ levels 0..N, 0 the disordered state):
   that needs no exponential;
 * switches per 1000 periods and the transition counts (from -> to);
 * ``no_switch``: no run switched; the lifetime lower bound then applies.
+
+Outputs of :func:`occupation_dataset` (... = Gamma, phi, N, f; ``level`` 0..max N,
+NaN above a point's N and where no run supplies a point):
+
+==========================  ========================  =====  ===========================================
+name                        dims                      units  meaning
+==========================  ========================  =====  ===========================================
+occupation[_low, _high]     (..., level)              1      fraction of the time in the level, 95 % CI
+occupation_cumulative_*     (..., level)              1      CI of the summed occupation of 0..level
+unresolved_time_fraction    (...)                     1      time in no level (blocks across a jump)
+mean_level                  (...)                     1      time-averaged n over the resolved time
+time_in_level, level_exits  (..., level)              1      exposure [periods] and exits seen
+level_spans                 (..., level)              1      dwells seen, censored ones included
+residence_time[_low, _high] (..., level)              1      mean residence [periods], exact 95 % CI
+residence_time_lower_bound  (..., level)              1      one-sided 95 % bound, T / ln 20 at no exit
+residence_time_km_median    (..., level)              1      Kaplan-Meier median dwell [periods]
+transition_count            (..., level, level_to)    1      switches from -> to
+switches, switch_rate       (...)                     1      switches seen; per 1000 periods
+no_switch                   (...)                     1      no run switched (1)
+runs, analysed_periods      (...)                     1      runs; periods analysed, runs together
+run_periods                 (...)                     1      periods of the longest run
+bootstrap_block_periods     (...)                     1      the bootstrap's time block
+snapshot_fraction           (..., snapshot_period,    1      runs in each level at periods 500 ... 4000
+                            level)
+snapshot_distance           (..., snapshot_period)    1      TV distance of the snapshot to occupation
+snapshot_noise              (...)                     1      that distance for K draws of the occupation
+paper_protocol_level        (...)                     1      run 0's level at period 1000 (-1: none)
+onset_Gamma[_low, _high]    (phi, N, f, level)        1      Gamma where the level first outweighs n - 1
+==========================  ========================  =====  ===========================================
+
+:func:`hysteresis_widths` gives ``loop_width`` (continuation_dwell, phi, N, f,
+level) and ``loop_area`` (continuation_dwell, phi, N, f) from continuation
+sweeps made at several dwells.
 """
 
 from __future__ import annotations
@@ -93,7 +126,7 @@ import xarray as xr
 
 from granpipe.analysis.modes import LOCK_MIN_PRESENCE
 from granpipe.analysis.phase import LOCK_MIN_RESULTANT
-from granpipe.analysis.sweep import SWEEP_DIMS
+from granpipe.analysis.sweep import SWEEP_DIMS, grid_axes, grid_index, point_of
 from granpipe.datasets import REGISTRY, make_dataset, register
 
 BLOCK_PERIODS = 25
@@ -730,7 +763,7 @@ def occupation_dataset(points: Mapping[tuple[float, float, int, float], Sequence
     ``seed``: the bootstrap's, offset per point so that points draw independently."""
     if not points:
         raise ValueError("occupation_dataset needs at least one point")
-    axes = {dim: np.unique([p[i] for p in points]) for i, dim in enumerate(_SWEEP)}
+    axes = grid_axes(points)
     n_levels = int(axes["N"].max()) + 1
     grid = tuple(len(axes[d]) for d in _SWEEP)
     shapes = {"level": (n_levels,), "level_to": (n_levels,), "snapshot_period": (len(snapshot_periods),)}
@@ -738,7 +771,7 @@ def occupation_dataset(points: Mapping[tuple[float, float, int, float], Sequence
            for name, dims, *_ in _VARIABLES}
     draws_at: dict[tuple[int, ...], np.ndarray] = {}
     for k, (point, runs) in enumerate(sorted(points.items())):
-        index = tuple(int(np.searchsorted(axes[d], point[i])) for i, d in enumerate(_SWEEP))
+        index = grid_index(axes, point)
         n_grains = int(point[2])
         stats = point_statistics(runs, n_grains, draws=draws, seed=seed + k)
         draws_at[index] = stats.occupation_draws
@@ -806,16 +839,10 @@ def _onsets(axes: Mapping[str, np.ndarray], occupation: np.ndarray, draws_at: Ma
     return out
 
 
-def point_key(run: xr.Dataset) -> tuple[float, float, int, float]:
-    """(Gamma, phi, N, f) of a run, from its attributes: the key of :func:`occupation_dataset`."""
-    a = run.attrs
-    return float(a["Gamma"]), float(a["phi"]), int(a["N"]), float(a["f"])
-
-
 def occupation_from_runs(runs: Iterable[xr.Dataset], **options) -> xr.Dataset:
     """:func:`occupation_dataset` of run Datasets (each a run, or a point's runs on a
     ``replica`` dimension), grouped by their point; ``options`` go to :func:`detect_states`."""
     points: dict[tuple[float, float, int, float], list[RunStates]] = {}
     for run in runs:
-        points.setdefault(point_key(run), []).extend(states_of_replicas(run, **options))
+        points.setdefault(point_of(run), []).extend(states_of_replicas(run, **options))
     return occupation_dataset(points)

@@ -64,7 +64,7 @@ import xarray as xr
 
 from granpipe.analysis.modes import LOCK_MIN_COUNT_REGULARITY, MODES
 from granpipe.analysis.phase import WALLS, circular_mean_phase
-from granpipe.analysis.sweep import SWEEP_DIMS
+from granpipe.analysis.sweep import SWEEP_DIMS, grid_axes, grid_index, point_of
 from granpipe.datasets import make_dataset
 
 DISORDERED = "disordered"
@@ -202,20 +202,6 @@ DIRECTIONS = ("up", "down")
 """Continuation sweeps: Gamma rising from the lowest value, falling from the highest."""
 
 
-def _point(summary: xr.Dataset) -> tuple[float, float, int, float]:
-    a = summary.attrs
-    return float(a["Gamma"]), float(a["phi"]), int(a["N"]), float(a["f"])
-
-
-def _axes(points: Iterable[tuple]) -> dict[str, np.ndarray]:
-    points = list(points)
-    return {dim: np.unique([p[i] for p in points]) for i, dim in enumerate(SWEEP_DIMS)}
-
-
-def _index(axes: dict[str, np.ndarray], point: tuple) -> tuple[int, ...]:
-    return tuple(int(np.searchsorted(axes[dim], point[i])) for i, dim in enumerate(SWEEP_DIMS))
-
-
 def _origin(summary: xr.Dataset) -> str:
     origin = summary.attrs.get("start_origin", "replica")
     if origin not in ORIGINS:
@@ -237,10 +223,10 @@ def aggregate_states(summaries: Sequence[xr.Dataset],
         raise ValueError("aggregate_states needs at least one summary")
     outcomes = [(s, run_outcome(s, min_state_periods)) for s in summaries]
     labels = label_order(o.label for _, o in outcomes if o.resolved)
-    axes = _axes(_point(s) for s, _ in outcomes)
+    axes = grid_axes(point_of(s) for s, _ in outcomes)
     by_point: dict[tuple, dict[str, list]] = {}
     for summary, outcome in outcomes:
-        entry = by_point.setdefault(_point(summary), {"replica": [], "other": [], "branch": {}})
+        entry = by_point.setdefault(point_of(summary), {"replica": [], "other": [], "branch": {}})
         origin = _origin(summary)
         if origin == "replica":
             entry["replica"].append((int(summary.attrs.get("replica", 0)), outcome))
@@ -281,7 +267,7 @@ def _stack(tables: dict, axes: dict, grid: tuple, replicas: int, n_labels: int) 
         out = np.full(grid + tuple(shape), fill, dtype=float if fill != -1 else np.int64)
         for point, table in tables.items():
             v = np.asarray(table[name])
-            at = _index(axes, point)
+            at = grid_index(axes, point)
             out[at + tuple(slice(0, k) for k in v.shape)] = v
         data[name] = out
     return data
@@ -295,7 +281,7 @@ def _branches(by_point: dict, axes: dict, grid: tuple, labels: list[str]) -> dic
             "branch_mean_impact_phase": np.full(shape + (len(WALLS),), math.nan)}
     for point, entry in by_point.items():
         for direction, outcome in entry["branch"].items():
-            at = (DIRECTIONS.index(direction),) + _index(axes, point)
+            at = (DIRECTIONS.index(direction),) + grid_index(axes, point)
             data["branch_E_t"][at] = outcome.E_t_J
             data["branch_mean_impact_phase"][at] = outcome.mean_impact_phase
             if outcome.resolved:

@@ -14,6 +14,8 @@ state's value wherever the window spans a state switch: what a figure shows.
 
 from __future__ import annotations
 
+from typing import Iterable
+
 import numpy as np
 import xarray as xr
 
@@ -49,9 +51,21 @@ def final_state_view(sweep: xr.Dataset, name: str) -> xr.DataArray:
     return values.rename(name)
 
 
-def _point(summary: xr.Dataset) -> tuple[float, float, int, float]:
-    a = summary.attrs
+def point_of(ds: xr.Dataset) -> tuple[float, float, int, float]:
+    """(Gamma, phi, N, f) of a run or summary, from its attributes: its place on a sweep grid."""
+    a = ds.attrs
     return float(a["Gamma"]), float(a["phi"]), int(a["N"]), float(a["f"])
+
+
+def grid_axes(points: Iterable[tuple]) -> dict[str, np.ndarray]:
+    """The sorted distinct values of each of :data:`SWEEP_DIMS` over ``points`` (Gamma, phi, N, f)."""
+    points = list(points)
+    return {dim: np.unique([p[i] for p in points]) for i, dim in enumerate(SWEEP_DIMS)}
+
+
+def grid_index(axes: dict[str, np.ndarray], point: tuple) -> tuple[int, ...]:
+    """The index of ``point`` on the grid of :func:`grid_axes`."""
+    return tuple(int(np.searchsorted(axes[dim], point[i])) for i, dim in enumerate(SWEEP_DIMS))
 
 
 def _per_run_variables(summary: xr.Dataset) -> list[str]:
@@ -65,12 +79,12 @@ def aggregate(summaries: list[xr.Dataset]) -> xr.Dataset:
     raise ValueError."""
     if not summaries:
         raise ValueError("aggregate needs at least one summary")
-    points = [_point(s) for s in summaries]
+    points = [point_of(s) for s in summaries]
     if len(set(points)) != len(points):
         seen = sorted(p for p in set(points) if points.count(p) > 1)
         raise ValueError(f"several summaries share the sweep point (Gamma, phi, N, f) = {seen[0]}")
-    axes = {dim: np.unique([p[i] for p in points]) for i, dim in enumerate(SWEEP_DIMS)}
-    index = [tuple(int(np.searchsorted(axes[dim], p[i])) for i, dim in enumerate(SWEEP_DIMS)) for p in points]
+    axes = grid_axes(points)
+    index = [grid_index(axes, p) for p in points]
     grid = tuple(len(axes[dim]) for dim in SWEEP_DIMS)
     template = summaries[0]
     data_vars = {}
