@@ -353,3 +353,30 @@ def test_hysteresis_widths_against_the_dwell():
     np.testing.assert_allclose(ds["loop_width"].sel(continuation_dwell=3000).values.ravel()[2:5], [0, 0, 0])
     assert ds["loop_area"].sel(continuation_dwell=3000).item() == 0.0
     assert ds["loop_width"].attrs["units"] == "1" and ds["loop_area"].attrs["long_name"]
+
+
+def test_a_run_read_back_from_disk_and_a_replica_stack_give_the_same_states(switching_run, tmp_path):
+    import xarray as xr
+
+    from granpipe.datasets import open_dataset, write_netcdf
+
+    expected = occ.detect_states(switching_run)
+    path = tmp_path / "run.nc"
+    write_netcdf(switching_run, path)
+    back = occ.detect_states(open_dataset(path))
+    np.testing.assert_array_equal(back.blocks.level, expected.blocks.level)
+    names = ["kinetic_energy", "elastic_energy", "impact_count", "largest_impact_phase"]
+    stack = xr.concat([switching_run[names], switching_run[names]], dim="replica")
+    stack.attrs = switching_run.attrs
+    both = occ.states_of_replicas(stack)
+    assert len(both) == 2
+    for states in both:
+        np.testing.assert_array_equal(states.spans.start, expected.spans.start)
+    ds = occ.occupation_from_runs([stack])
+    assert int(ds["runs"].item()) == 2
+    assert int(ds["switches"].item()) == 2 * int(expected.spans.exit_seen.sum())
+
+
+def test_a_run_without_impacts_is_refused_by_name(switching_run):
+    with pytest.raises(ValueError, match="observables.impacts"):
+        occ.detect_states(switching_run.drop_vars("impact_count"))
