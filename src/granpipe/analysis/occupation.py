@@ -718,8 +718,9 @@ _VARIABLES = (
      "occupation renormalised over the resolved time; compare with snapshot_noise"),
     ("snapshot_noise", (), "1", "the distance that as many runs drawn from the occupation itself reach",
      "a snapshot closer than this to the occupation cannot be told from it"),
-    ("paper_protocol_level", (), "1", "level of run 0 (the paper's start) at period 1000",
-     "-1: unresolved there, or no such run"),
+    ("paper_protocol_level", (), "1", "level of the point's first run at period 1000",
+     "the paper's protocol when the runs are given in replica order (replica 0: the paper's start); "
+     "-1: unresolved there, or the run is shorter"),
 )
 _ONSET = (
     ("onset_Gamma", ("level",), "1", "Gamma where the level's occupation first exceeds the level below's",
