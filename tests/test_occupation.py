@@ -237,6 +237,8 @@ def test_onset_is_where_a_level_first_outweighs_the_one_below():
     assert math.isnan(onset[0])
     assert onset[1] == pytest.approx(16.0 + 0.2 / 0.8)     # 0.4 - 0.6 = -0.2 -> 0.8 - 0.2 = 0.6
     assert onset[2] == pytest.approx(17.0 + 0.8 / 1.2)     # -0.8 -> 0.4
+    assert occ.first_crossing(gamma, [0.1, 0.2, 0.3, 0.4]) == -math.inf    # below the grid
+    assert math.isnan(occ.first_crossing(gamma, [-0.1, 0.0, -0.3, -0.4]))  # never
     draws = np.stack([occupation + 0.05 * (k - 2) * np.array([1.0, -1.0, 0.0]) for k in range(5)])
     onset, low, high = occ.onset_gamma(gamma, occupation, draws)
     assert low[1] < onset[1] < high[1]

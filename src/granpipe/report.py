@@ -223,10 +223,11 @@ def fig10_numbers(occ: xr.Dataset) -> str:
                 f"{mode_name(k)} {_interval(100 * share[k], 100 * float(p['occupation_low'][k]), 100 * float(p['occupation_high'][k]))} %"
                 for k in top)
             parts.append(f"Gamma {gamma:g}: mean n {number(float(p['mean_level']), 3)}; {shares}")
-        onsets = [f"{mode_name(n)} at {_interval(float(o), float(lo), float(hi), 3)}"
+        onsets = [(f"{mode_name(n)} at {_interval(float(o), float(lo), float(hi), 3)}" if np.isfinite(o)
+                   else f"{mode_name(n)} below the grid")
                   for n, (o, lo, hi) in enumerate(zip(*(occ[v].sel(N=n_grains).values.ravel()[: n_grains + 1]
                                                           for v in ("onset_Gamma", "onset_Gamma_low", "onset_Gamma_high"))))
-                  if np.isfinite(o)]
+                  if not np.isnan(o)]
         runs = int(np.nanmax([float(p["runs"]) for _, p in points])) if points else 0
         periods = int(np.nanmax([float(p["run_periods"]) for _, p in points])) if points else 0
         lines.append(f"N = {n_grains} ({plural(runs, 'run')} of {periods} periods a point): " + "; ".join(parts)

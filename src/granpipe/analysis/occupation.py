@@ -578,8 +578,8 @@ def snapshot_noise(runs: int, occupation: np.ndarray) -> float:
 
 def first_crossing(gamma: np.ndarray, difference: np.ndarray) -> float:
     """The first Gamma where ``difference`` turns from <= 0 to > 0, linearly
-    interpolated between the two grid points around it; the first Gamma if it
-    is > 0 there; NaN if it never is."""
+    interpolated between the two grid points around it; -inf if it is > 0
+    already at the first Gamma (the onset lies below the grid); NaN if it never is."""
     gamma, difference = np.asarray(gamma, float), np.asarray(difference, float)
     ok = np.isfinite(difference)
     gamma, difference = gamma[ok], difference[ok]
@@ -588,7 +588,7 @@ def first_crossing(gamma: np.ndarray, difference: np.ndarray) -> float:
         return math.nan
     i = int(above[0])
     if i == 0:
-        return float(gamma[0])
+        return -math.inf
     g0, g1, d0, d1 = gamma[i - 1], gamma[i], difference[i - 1], difference[i]
     return float(g0 + (g1 - g0) * (0.0 - d0) / (d1 - d0))
 
@@ -598,7 +598,8 @@ def onset_gamma(gamma: np.ndarray, occupation: np.ndarray, draws: np.ndarray | N
     """Onset Gamma of each level n >= 1: where its occupation first exceeds level n - 1's.
     ``occupation`` (Gamma, level); ``draws`` (draw, Gamma, level) bootstrap replicates give
     the percentile interval (NaN without them, or where fewer than half the draws cross).
-    Returns (onset, low, high), each (level,), NaN for level 0."""
+    Returns (onset, low, high), each (level,), NaN for level 0; -inf marks an onset below
+    the grid (:func:`first_crossing`), in an estimate or an interval's end."""
     n_levels = occupation.shape[1]
     onset, low, high = (np.full(n_levels, np.nan) for _ in range(3))
     alpha = 100.0 * (1.0 - confidence) / 2.0
@@ -609,7 +610,8 @@ def onset_gamma(gamma: np.ndarray, occupation: np.ndarray, draws: np.ndarray | N
         per_draw = np.array([first_crossing(gamma, d[:, n] - d[:, n - 1]) for d in draws])
         per_draw = per_draw[np.isfinite(per_draw)]
         if per_draw.size >= draws.shape[0] / 2:
-            low[n], high[n] = np.percentile(per_draw, [alpha, 100.0 - alpha])
+            # inverted_cdf: an order statistic, never an interpolation towards an onset of -inf
+            low[n], high[n] = np.percentile(per_draw, [alpha, 100.0 - alpha], method="inverted_cdf")
     return onset, low, high
 
 
@@ -724,7 +726,8 @@ _VARIABLES = (
 )
 _ONSET = (
     ("onset_Gamma", ("level",), "1", "Gamma where the level's occupation first exceeds the level below's",
-     "linear interpolation between grid points; NaN for level 0 and where it never does"),
+     "linear interpolation between grid points; -inf: already at the grid's first Gamma; NaN for "
+     "level 0 and where it never does"),
     ("onset_Gamma_low", ("level",), "1", "lower end of the onset's 95 % interval",
      "percentiles of the onsets of the bootstrap replicates"),
     ("onset_Gamma_high", ("level",), "1", "upper end of the onset's 95 % interval",
