@@ -263,6 +263,9 @@ def test_bad_options_are_refused_by_name():
         occ.block_levels(*rec, 5, tolerance=0.7)
     with pytest.raises(ValueError, match="at least one run"):
         occ.point_statistics([], 5)
+    mixed = {(21.0, 0.5, 5, 50.0): [run_states(*rec)], (22.0, 0.5, 5, 50.0): [run_states(*rec, block_periods=50)]}
+    with pytest.raises(ValueError, match="block_periods, skip_periods, tolerance"):
+        occ.occupation_dataset(mixed, draws=10)
 
 
 def synthetic_occupation(ns=(3, 5), gammas=(17.0, 19.0, 21.0, 25.0), runs=3, periods=6000, seed=11):
@@ -294,6 +297,7 @@ def test_the_dataset_has_every_variable_with_cf_attributes(tmp_path):
     assert (at3["switches"] > 0).all() and (at3["runs"] == 3).all()
     onset = ds["onset_Gamma"].sel(N=5, phi=0.5, f=50.0)
     assert np.isfinite(onset.sel(level=2))
+    assert ds.attrs["block_periods"] == 25 and ds.attrs["skip_periods"] == 0
     path = tmp_path / "occupation.nc"
     write_netcdf(ds, path)
     back = open_dataset(path)

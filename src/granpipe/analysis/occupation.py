@@ -176,6 +176,8 @@ class Blocks:
     count_mode: np.ndarray
     block_periods: int
     first_period: int = 0
+    skip_periods: int = SKIP_PERIODS
+    tolerance: float = LEVEL_TOLERANCE
 
     def period_of(self, block: int) -> int:
         return self.first_period + block * self.block_periods
@@ -232,7 +234,7 @@ def block_levels(energy_level, impact_count, largest_impact_phase, n_grains: int
     skipped = math.ceil(skip_periods / block_periods)
     level[:skipped] = TRANSIENT
     return Blocks(level=level, energy_level=x, count_mode=count_mode, block_periods=block_periods,
-                  first_period=first_period)
+                  first_period=first_period, skip_periods=skip_periods, tolerance=tolerance)
 
 
 def _check_positive_int(name: str, value) -> None:
@@ -773,6 +775,7 @@ def occupation_dataset(points: Mapping[tuple[float, float, int, float], Sequence
     shapes = {"level": (n_levels,), "level_to": (n_levels,), "snapshot_period": (len(snapshot_periods),)}
     out = {name: np.full(grid + tuple(d for dim in dims for d in shapes[dim]), np.nan)
            for name, dims, *_ in _VARIABLES}
+    settings = _block_settings(points)
     draws_at: dict[tuple[int, ...], np.ndarray] = {}
     for k, (point, runs) in enumerate(sorted(points.items())):
         index = grid_index(axes, point)
@@ -785,13 +788,23 @@ def occupation_dataset(points: Mapping[tuple[float, float, int, float], Sequence
               "snapshot_period": np.array(snapshot_periods)}
     ds = make_dataset({**out, **onsets}, coords, attrs={
         "title": "granpipe occupation and residence times of the resonance levels",
-        "block_periods": BLOCK_PERIODS, "skip_periods": SKIP_PERIODS, "level_tolerance": LEVEL_TOLERANCE,
-        "max_gap_blocks": MAX_GAP_BLOCKS, "bootstrap_draws": draws, "bootstrap_seed": seed,
+        **settings, "max_gap_blocks": MAX_GAP_BLOCKS, "bootstrap_draws": draws, "bootstrap_seed": seed,
         "confidence": CONFIDENCE,
         "method": "levels of blocks (granpipe.analysis.occupation); residence: exponential MLE with "
                   "censoring and Garwood intervals; occupation: block bootstrap over runs and time",
         **(attrs or {})})
     return ds
+
+
+def _block_settings(points: Mapping[tuple, Sequence[RunStates]]) -> dict[str, object]:
+    """The block settings all runs were read with; runs read differently cannot be pooled."""
+    found = {(r.blocks.block_periods, r.blocks.skip_periods, r.blocks.tolerance)
+             for runs in points.values() for r in runs}
+    if len(found) != 1:
+        raise ValueError(f"the runs were read with different (block_periods, skip_periods, tolerance): "
+                         f"{sorted(found)}; read them all alike")
+    block, skip, tolerance = found.pop()
+    return {"block_periods": int(block), "skip_periods": int(skip), "level_tolerance": float(tolerance)}
 
 
 def _fill(out: dict, index: tuple, stats: PointStatistics, runs: Sequence[RunStates], n_grains: int,
