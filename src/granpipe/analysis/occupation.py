@@ -156,10 +156,10 @@ SNAPSHOT_PERIODS = (500, 1000, 2000, 4000)
 """Periods at which the replicas' states are counted against the occupation (issue 22, goal 3)."""
 
 CONFIDENCE = 0.95
+"""Of every interval here (two-sided), and of the one-sided lifetime bound."""
 BOOTSTRAP_DRAWS = 1000
 MIN_BOOTSTRAP_BLOCK_PERIODS = 1000
-LN20 = math.log(20.0)
-"""-ln(0.05): with no exit in time T, tau >= T / ln 20 at 95 % (one-sided)."""
+"""Shortest time block of the occupation bootstrap [periods] (module docstring)."""
 
 
 # --- blocks and spans of one run -----------------------------------------------
