@@ -166,3 +166,23 @@ def test_fig8_labels_of_neighbouring_settings_do_not_overlap():
     overlap = a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
     assert not overlap
     assert c[4] == fig8_accuracy_cost.LABEL_OFFSETS_PT[0]  # a lone label keeps the first place
+
+
+def test_fig7_shows_the_long_run_occupation_beside_the_replicas(diagram):
+    from test_occupation import synthetic_occupation
+
+    occ = synthetic_occupation(ns=(3, 5), gammas=(17.0, 21.0, 25.0))
+    a = fig7_phase_diagram_N.occupation_arrays(occ, 0.5, 50.0)
+    share = occ["occupation"].sel(phi=0.5, f=50.0, N=5, Gamma=21.0).values
+    complete = share[5] / np.nansum(share)
+    disordered = share[0] / np.nansum(share)
+    assert a["complete"][1, 1] == pytest.approx(complete)
+    assert a["resonant"][1, 1] == pytest.approx(1.0 - disordered)
+    p = [disordered, 1.0 - disordered - complete, complete]
+    assert a["index"][1, 1] == int(np.argmax(p)) and a["probability"][1, 1] == pytest.approx(max(p))
+    fig = fig7_phase_diagram_N.plot(diagram, occupation=occ)
+    titles = [ax.get_title() for ax in fig.axes]
+    assert titles == ["f = 25 Hz: replicas at the run's end", "f = 25 Hz: long-run occupation",
+                      "f = 50 Hz: replicas at the run's end", "f = 50 Hz: long-run occupation"]
+    assert fig.axes[1].texts[0].get_text() == "no long runs at this frequency"
+    assert fig.axes[3].get_ylim() == pytest.approx((15.0, 27.0))

@@ -386,3 +386,25 @@ def test_a_run_read_back_from_disk_and_a_replica_stack_give_the_same_states(swit
 def test_a_run_without_impacts_is_refused_by_name(switching_run):
     with pytest.raises(ValueError, match="observables.impacts"):
         occ.detect_states(switching_run.drop_vars("impact_count"))
+
+
+@pytest.mark.slow
+def test_verlet_at_a_fine_step_switches_as_the_event_integrator_does(switching_run):
+    """The hopping is the model's, not the integrator's: fixed-step Verlet at dt = 2e-8 s,
+    started from the event run's state at period 400 (n = 3, a period boundary, where the
+    drive is at phase 0 as at t = 0), switches between n = 3 and n = 4 within 1500 periods
+    (measured: 3 -> 4 at period 675, back at 1025, 4 again at 1300; about 4 min)."""
+    from granpipe.scene import Scene
+    from granpipe.simulate import simulate
+    from granpipe.starts import replica_scene
+
+    base = Scene.from_dict({"grains": {"N": 5}, "drive": {"Gamma": 21.0}, "observables": {"episodes": False},
+                            "integration": {"periods": 400, "transient_periods": 0}})
+    parent = simulate(replica_scene(base, 20261216, 0), progress=False)
+    assert occ.detect_states(parent).level_at(399) == 3
+    verlet = base.replace(integration={"integrator": "verlet", "dt_s": 2e-8, "periods": 1500},
+                          initial={"positions_m": parent["final_x"].values.tolist(),
+                                   "velocities_m_s": parent["final_v"].values.tolist()})
+    stats = occ.point_statistics([occ.detect_states(simulate(verlet, progress=False), skip_periods=0)], 5, draws=20)
+    assert stats.transitions[3, 4] + stats.transitions[4, 3] >= 1
+    assert stats.occupation[3] + stats.occupation[4] > 0.95

@@ -8,7 +8,11 @@ where P(PRM) + P(CRM), the probability of any resonance, crosses 1/2; dashed
 where P(CRM) crosses 1/2. Magenta dotted: the same boundaries for the paper's
 protocol (one run from the paper's start). Hatched: most replicas are still
 unresolved at the end of the run. Each panel spans the Gamma range simulated
-at its frequency.
+at its frequency. Given an occupation Dataset of long runs, each frequency's
+panel gets a neighbour: the mode that holds most of the time, faded by its
+share of the resolved time, with the boundaries where the time shares of any
+resonance and of complete resonance cross one half; where the states hop,
+this is what a chain does, and the replicas' panel a snapshot of it.
 """
 
 from __future__ import annotations
@@ -62,20 +66,68 @@ def draw_panel(ax, sizes, a) -> None:
                 fontsize=4.5, color="k")
 
 
-def plot(states):
-    """``states``: granpipe.analysis.aggregate_states over Gamma, N and f at one phi."""
+def occupation_arrays(occ, phi, f) -> dict[str, np.ndarray]:
+    """(N, Gamma) arrays of the long-run view from an occupation Dataset
+    (granpipe.analysis.occupation): the most occupied mode, its share of the resolved
+    time, and the shares of any resonance and of complete resonance, on the Gammas
+    simulated at f."""
+    one = occ.sel(phi=phi, f=f)
+    share = one["occupation"].transpose("N", "Gamma", "level").values
+    resolved = np.nansum(share, axis=-1, keepdims=True)
+    share = np.where(resolved > 0, share / np.where(resolved > 0, resolved, 1.0), np.nan)
+    sizes = one["N"].values.astype(int)
+    level = one["level"].values
+    complete = np.nansum(np.where(level[None, None, :] == sizes[:, None, None], share, 0.0), axis=-1)
+    disordered = share[..., 0]
+    p = np.stack([disordered, 1.0 - disordered - complete, complete], axis=-1)
+    simulated = np.isfinite(disordered).any(axis=0)
+    p = p[:, simulated]
+    known = np.isfinite(p[..., 0])
+    return {"Gamma": one["Gamma"].values[simulated], "N": sizes,
+            "index": np.where(known, np.nanargmax(np.nan_to_num(p, nan=-1.0), axis=-1), np.nan),
+            "probability": np.where(known, np.nanmax(np.nan_to_num(p, nan=-1.0), axis=-1), np.nan),
+            "resonant": p[..., 1] + p[..., 2], "complete": p[..., 2]}
+
+
+def draw_occupation_panel(ax, a) -> None:
+    draw_cells(ax, a["N"], a["Gamma"], a["index"], a["probability"], COLOURS)
+    draw_boundary(ax, a["N"], a["Gamma"], half_crossing(a["resonant"]), colors="k", linewidths=1.2)
+    draw_boundary(ax, a["N"], a["Gamma"], half_crossing(a["complete"]), colors="k", linewidths=1.2,
+                  linestyles="dashed")
+
+
+def plot(states, occupation=None):
+    """``states``: granpipe.analysis.aggregate_states over Gamma, N and f at one phi;
+    ``occupation`` (optional): granpipe.analysis.occupation.occupation_dataset of long runs
+    over the same axes, drawn beside each frequency's panel as the most occupied mode,
+    faded by its share of the time, with the same boundaries drawn from time shares."""
     phi = float(states["phi"].values[0])
     freqs = states["f"].values
+    views = 1 if occupation is None else 2
     # each panel its own Gamma range: the frequencies are simulated on different grids
-    fig, axes = new_figure(3.4 * len(freqs), 4.0, ncols=len(freqs), squeeze=False)
+    fig, axes = new_figure(3.4 * len(freqs) * views, 4.0, ncols=len(freqs) * views, squeeze=False)
     sizes = states["N"].values
-    for ax, f in zip(axes[0], freqs):
+    for k, f in enumerate(freqs):
+        ax = axes[0, views * k]
         draw_panel(ax, sizes, panel_arrays(states, phi, f))
-        ax.set_title(f"f = {float(f):g} Hz")
-        ax.set_xlabel("number of grains N")
-        ax.set_xticks(sizes)
+        ax.set_title(f"f = {float(f):g} Hz" + (": replicas at the run's end" if views == 2 else ""))
+        if views == 2:
+            beside = axes[0, views * k + 1]
+            beside.set_title(f"f = {float(f):g} Hz: long-run occupation")
+            if phi in occupation["phi"].values and f in occupation["f"].values:
+                long_run = occupation_arrays(occupation, phi, f)
+                draw_occupation_panel(beside, long_run)
+                beside.set_xticks(long_run["N"])
+            else:
+                beside.text(0.5, 0.5, "no long runs at this frequency", ha="center", va="center",
+                            transform=beside.transAxes, fontsize=7)
+                beside.set_xticks([])
+                beside.set_yticks([])
     for ax in axes[0]:
+        ax.set_xlabel("number of grains N")
         ax.set_ylabel(r"dimensionless acceleration $\Gamma = A(2\pi f)^2/g$")
+    for ax in axes[0, ::views]:
+        ax.set_xticks(sizes)
     handles = [Patch(color=c, label=f"most probable: {m}") for c, m in zip(COLOURS, MODES)]
     handles += [Line2D([], [], color="k", label="P(PRM or CRM) = 1/2"),
                 Line2D([], [], color="k", ls="--", label="P(CRM) = 1/2"),
@@ -84,5 +136,5 @@ def plot(states):
     fig.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=6.5)
     replicas = int(np.nanmax(states["replicas"].values))
     fig.suptitle(f"Resonant modes of chains of N grains, $\\phi$ = {phi:g}, {plural(replicas, 'replica')} a point "
-                 "(faded: the mode holds fewer of them; numerals: states found)")
+                 "(faded: the mode holds fewer of them, or less of the time; numerals: states found)")
     return fig
