@@ -62,6 +62,7 @@ detection methods in :mod:`granpipe.analysis.steady`.
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 
 import numpy as np
 import xarray as xr
@@ -139,6 +140,144 @@ def _states_overlapping(edges: np.ndarray, start: int, end: int) -> int:
     return _state_containing(edges, end - 1) - _state_containing(edges, start) + 1
 
 
+@dataclass(frozen=True)
+class _StateTable:
+    """The detected states: edges (state + 1,) in periods, and per state its n (-1 for the
+    transient), whether it is the transient, its mode; and the state of each segment."""
+
+    edges: np.ndarray
+    n: np.ndarray
+    transient: np.ndarray
+    mode: np.ndarray
+    of_segment: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return len(self.edges) - 1
+
+    def ranges(self):
+        return zip(self.edges[:-1], self.edges[1:])
+
+
+def _state_table(segments: steady.Segments, seg_n: list[int], seg_transient: list[bool],
+                 n_grains: int) -> _StateTable:
+    state_of, edges = _states(segments, seg_n)
+    first_seg_of_state = [int(np.flatnonzero(state_of == s)[0]) for s in range(len(edges) - 1)]
+    n = np.array([seg_n[i] for i in first_seg_of_state], dtype=np.int64)
+    transient = np.array([seg_transient[i] for i in first_seg_of_state])
+    mode = np.array([TRANSIENT_MODE if t else modes.mode_name(k, n_grains) for t, k in zip(transient, n)])
+    return _StateTable(edges=edges, n=n, transient=transient, mode=mode, of_segment=state_of)
+
+
+def _window_variables(ds: xr.Dataset, scene: Scene, window: tuple[int, int], energy_window: tuple[int, int],
+                      n_grains: int, e_1: float) -> dict[str, np.ndarray]:
+    """The mode, impact and phase diagnostics over the analysis window, energies over the energy window."""
+    win = _classify_range(ds, *window, n_grains, e_1)
+    data = dict(
+        n_resonant=win.n_resonant, n_resonant_count=win.n_count, rules_agree=win.rules_agree,
+        energy_level=win.energy_level, impact_presence=win.impact_presence,
+        mode=win.mode, mode_index=win.mode_index,
+        impact_count_mode=win.count_mode, impact_count_regularity=win.count_regularity,
+        mean_impact_count=win.mean_count, mean_impact_phase=win.mean_phase,
+        impact_phase_resultant=win.resultant,
+        impact_phase_lag=np.array([phase.phase_lag(p, w) for p, w in zip(win.mean_phase, phase.WALLS)]),
+        phase_locked=win.locked,
+    )
+    data.update(energy.energy_stats(ds, scene, *energy_window, win.n_resonant))
+    return data
+
+
+def _switch_variables(segments: steady.Segments, states: _StateTable, window: tuple[int, int],
+                      energy_window: tuple[int, int]) -> dict[str, np.ndarray]:
+    """Transient, switches, and the state that holds the window's last period."""
+    (w0, w1), (e0, e1) = window, energy_window
+    final = _state_containing(states.edges, w1 - 1)
+    return dict(
+        transient_end_period=segments.transient_end, n_states=states.count,
+        n_switches=int((~states.transient).sum()) - 1,
+        window_spans_switch=_states_overlapping(states.edges, w0, w1) > 1,
+        energy_window_spans_switch=_states_overlapping(states.edges, e0, e1) > 1,
+        window_final_state=final, final_state_n_resonant=states.n[final],
+        final_state_mode=states.mode[final],
+        final_state_mode_index=-1 if states.transient[final] else modes.MODES.index(states.mode[final]),
+        final_state_start=states.edges[final], final_state_end=states.edges[final + 1],
+    )
+
+
+def _state_variables(ds: xr.Dataset, scene: Scene, states: _StateTable, n_grains: int,
+                     e_1: float) -> dict[str, np.ndarray]:
+    """The state table: each state's range, n, mode diagnostics and energies."""
+    diag = [_wall_diagnostics(_classify_range(ds, int(a), int(b), n_grains, e_1)) for a, b in states.ranges()]
+    energies = [energy.energy_stats(ds, scene, int(a), int(b), max(int(n), 0))
+                for (a, b), n in zip(states.ranges(), states.n)]
+    data = dict(
+        state_start=states.edges[:-1], state_end=states.edges[1:], state_is_transient=states.transient,
+        state_n_resonant=states.n, state_mode=states.mode,
+        state_impact_count_mode=np.array([d["count_mode"] for d in diag]),
+        state_impact_count_regularity=np.array([d["count_regularity"] for d in diag]),
+        state_mean_impact_phase=np.array([d["mean_phase"] for d in diag]),
+        state_impact_phase_resultant=np.array([d["resultant"] for d in diag]),
+        state_impact_presence=np.array([d["presence"] for d in diag]),
+        state_energy_level=np.array([d["energy_level"] for d in diag]),
+        state_n_resonant_count=np.where(states.transient, -1, [d["n_count"] for d in diag]),
+    )
+    data["state_rules_agree"] = data["state_n_resonant_count"] == states.n
+    for name in ("mean_kinetic_energy", "mean_elastic_energy", "E_t", "E_t_over_N2",
+                 "master_energy", "E_t_over_nE1"):
+        values = np.array([s[name] for s in energies])
+        if name in ("master_energy", "E_t_over_nE1"):
+            values = np.where(states.transient, np.nan, values)  # the transient has no n
+        data[f"state_{name}"] = values
+    return data
+
+
+def _final_state_variables(data: dict[str, np.ndarray], final: int) -> dict[str, np.ndarray]:
+    """The final state's row of the state table as scalars, which a sweep keeps
+    (aggregate drops the state dimension): the values to show for a point whose
+    window spans a switch."""
+    out = {f"final_state_{name}": data[f"state_{name}"][final] for name in (
+        "mean_impact_phase", "impact_phase_resultant", "E_t", "E_t_over_N2",
+        "master_energy", "E_t_over_nE1", "n_resonant_count", "rules_agree")}
+    out["final_state_impact_phase_lag"] = np.array(
+        [phase.phase_lag(p, w) for p, w in zip(out["final_state_mean_impact_phase"], phase.WALLS)])
+    return out
+
+
+def _segment_variables(segments: steady.Segments, seg_class: list, seg_n: list[int],
+                       states: _StateTable) -> dict[str, np.ndarray]:
+    diag = [_wall_diagnostics(c) for c in seg_class]
+    return dict(
+        segment_start=segments.starts, segment_end=segments.ends, segment_state=states.of_segment,
+        segment_n_resonant=np.array(seg_n, dtype=np.int64),
+        segment_impact_count_mode=np.array([d["count_mode"] for d in diag]),
+        segment_impact_count_regularity=np.array([d["count_regularity"] for d in diag]),
+        segment_impact_phase_resultant=np.array([d["resultant"] for d in diag]),
+    )
+
+
+def _summary_attrs(ds: xr.Dataset, window: tuple[int, int], energy_window: tuple[int, int],
+                   penalty_scale: float, min_segment_periods: int, episodes_recorded: bool) -> dict[str, object]:
+    return {
+        "title": "granpipe run summary",
+        "Gamma": ds.attrs["Gamma"], "phi": ds.attrs["phi"], "N": ds.attrs["N"], "f": ds.attrs["f"],
+        "scene": ds.attrs["scene"],
+        **{name: ds.attrs[name] for name in PROVENANCE_ATTRS if name in ds.attrs},
+        "analysis_window": list(window), "energy_window": list(energy_window),
+        "lock_min_resultant": modes.LOCK_MIN_RESULTANT,
+        "lock_min_count_regularity": modes.LOCK_MIN_COUNT_REGULARITY,
+        "lock_min_presence": modes.LOCK_MIN_PRESENCE,
+        "mode_rule": "n = round(E_t / E_1) in 1..N where both walls are phase-locked, else 0; "
+                     "n_resonant_count: the count rule, for comparison (granpipe.analysis.modes)",
+        "changepoint_method": "PELT, l2 cost (as ruptures.KernelCPD linear), penalty_scale * log(P) * sum of feature noise^2",
+        "changepoint_penalty_scale": penalty_scale,
+        "changepoint_min_segment_periods": min_segment_periods,
+        "transient_method": "MSER on the chain energy of the first regime",
+        "wall_extreme_phase": json.dumps(phase.WALL_EXTREME_PHASE),
+        "contact_durations": "from the run's contact episodes" if episodes_recorded
+                             else "not computed: the run recorded no contact episodes (observables.episodes)",
+    }
+
+
 def summarize_run(ds: xr.Dataset, window=(500, 1000), energy_window=(900, 1000),
                   penalty_scale: float = steady.PENALTY_SCALE,
                   min_segment_periods: int = steady.MIN_SEGMENT_PERIODS) -> xr.Dataset:
@@ -158,110 +297,26 @@ def summarize_run(ds: xr.Dataset, window=(500, 1000), energy_window=(900, 1000),
     scene = scene_of(ds)
     n_grains = scene.grains.N
     first = steady.first_recorded_period(ds)
-    w0, w1 = check_window(ds, window, "window", first_allowed=first)
-    e0, e1 = check_window(ds, energy_window, "energy_window")
+    window = check_window(ds, window, "window", first_allowed=first)
+    energy_window = check_window(ds, energy_window, "energy_window")
     e_1 = energy.master_energy_J(scene, 1)
     segments = steady.detect_segments(ds, e_1, penalty_scale, min_segment_periods)
-
-    transient = [bool(s == 0 and segments.transient_end > 0) for s in range(len(segments.starts))]
+    seg_transient = [bool(s == 0 and segments.transient_end > 0) for s in range(len(segments.starts))]
     seg_class = [_classify_range(ds, int(a), int(b), n_grains, e_1)
                  for a, b in zip(segments.starts, segments.ends)]
-    seg_n = [-1 if t else c.n_resonant for t, c in zip(transient, seg_class)]
-    state_of, state_edges = _states(segments, seg_n)
-    n_states = len(state_edges) - 1
-    first_seg_of_state = [int(np.flatnonzero(state_of == s)[0]) for s in range(n_states)]
-    state_n = np.array([seg_n[i] for i in first_seg_of_state], dtype=np.int64)
-    state_transient = np.array([transient[i] for i in first_seg_of_state])
-    state_mode = np.array([TRANSIENT_MODE if t else modes.mode_name(n, n_grains)
-                           for t, n in zip(state_transient, state_n)])
+    seg_n = [-1 if t else c.n_resonant for t, c in zip(seg_transient, seg_class)]
+    states = _state_table(segments, seg_n, seg_transient, n_grains)
 
-    data: dict[str, np.ndarray] = {}
-    win = _classify_range(ds, w0, w1, n_grains, e_1)
-    data.update(
-        n_resonant=win.n_resonant, n_resonant_count=win.n_count, rules_agree=win.rules_agree,
-        energy_level=win.energy_level, impact_presence=win.impact_presence,
-        mode=win.mode, mode_index=win.mode_index,
-        impact_count_mode=win.count_mode, impact_count_regularity=win.count_regularity,
-        mean_impact_count=win.mean_count, mean_impact_phase=win.mean_phase,
-        impact_phase_resultant=win.resultant,
-        impact_phase_lag=np.array([phase.phase_lag(p, w) for p, w in zip(win.mean_phase, phase.WALLS)]),
-        phase_locked=win.locked,
-    )
-    data.update(energy.energy_stats(ds, scene, e0, e1, win.n_resonant))
-    final_state = _state_containing(state_edges, w1 - 1)
-    data.update(
-        transient_end_period=segments.transient_end, n_states=n_states,
-        n_switches=int((~state_transient).sum()) - 1,
-        window_spans_switch=_states_overlapping(state_edges, w0, w1) > 1,
-        energy_window_spans_switch=_states_overlapping(state_edges, e0, e1) > 1,
-        window_final_state=final_state, final_state_n_resonant=state_n[final_state],
-        final_state_mode=state_mode[final_state],
-        final_state_mode_index=-1 if state_transient[final_state] else modes.MODES.index(state_mode[final_state]),
-        final_state_start=state_edges[final_state], final_state_end=state_edges[final_state + 1],
-    )
-
-    state_diag = [_wall_diagnostics(_classify_range(ds, int(a), int(b), n_grains, e_1))
-                  for a, b in zip(state_edges[:-1], state_edges[1:])]
-    state_energy = [energy.energy_stats(ds, scene, int(a), int(b), max(int(n), 0))
-                    for a, b, n in zip(state_edges[:-1], state_edges[1:], state_n)]
-    data.update(
-        state_start=state_edges[:-1], state_end=state_edges[1:], state_is_transient=state_transient,
-        state_n_resonant=state_n, state_mode=state_mode,
-        state_impact_count_mode=np.array([d["count_mode"] for d in state_diag]),
-        state_impact_count_regularity=np.array([d["count_regularity"] for d in state_diag]),
-        state_mean_impact_phase=np.array([d["mean_phase"] for d in state_diag]),
-        state_impact_phase_resultant=np.array([d["resultant"] for d in state_diag]),
-        state_impact_presence=np.array([d["presence"] for d in state_diag]),
-        state_energy_level=np.array([d["energy_level"] for d in state_diag]),
-        state_n_resonant_count=np.where(state_transient, -1, [d["n_count"] for d in state_diag]),
-    )
-    data["state_rules_agree"] = data["state_n_resonant_count"] == state_n
-    for name in ("mean_kinetic_energy", "mean_elastic_energy", "E_t", "E_t_over_N2",
-                 "master_energy", "E_t_over_nE1"):
-        values = np.array([s[name] for s in state_energy])
-        if name in ("master_energy", "E_t_over_nE1"):
-            values = np.where(state_transient, np.nan, values)  # the transient has no n
-        data[f"state_{name}"] = values
-    # the final state's row of the state table as scalars, which a sweep keeps
-    # (aggregate drops the state dimension): the values to show for a point
-    # whose window spans a switch
-    for name in ("mean_impact_phase", "impact_phase_resultant", "E_t", "E_t_over_N2",
-                 "master_energy", "E_t_over_nE1", "n_resonant_count", "rules_agree"):
-        data[f"final_state_{name}"] = data[f"state_{name}"][final_state]
-    data["final_state_impact_phase_lag"] = np.array(
-        [phase.phase_lag(p, w) for p, w in zip(data["final_state_mean_impact_phase"], phase.WALLS)])
-
-    seg_diag = [_wall_diagnostics(c) for c in seg_class]
-    data.update(
-        segment_start=segments.starts, segment_end=segments.ends, segment_state=state_of,
-        segment_n_resonant=np.array(seg_n, dtype=np.int64),
-        segment_impact_count_mode=np.array([d["count_mode"] for d in seg_diag]),
-        segment_impact_count_regularity=np.array([d["count_regularity"] for d in seg_diag]),
-        segment_impact_phase_resultant=np.array([d["resultant"] for d in seg_diag]),
-    )
+    data = _window_variables(ds, scene, window, energy_window, n_grains, e_1)
+    data.update(_switch_variables(segments, states, window, energy_window))
+    data.update(_state_variables(ds, scene, states, n_grains, e_1))
+    data.update(_final_state_variables(data, int(data["window_final_state"])))
+    data.update(_segment_variables(segments, seg_class, seg_n, states))
     episodes_recorded = "episode_start" in ds
-    data.update(impacts.duration_table(ds, scene, w0, w1) if episodes_recorded
+    data.update(impacts.duration_table(ds, scene, *window) if episodes_recorded
                 else impacts.unrecorded_duration_table())
 
-    coords = {"wall": np.array(phase.WALLS), "state": np.arange(n_states),
+    coords = {"wall": np.array(phase.WALLS), "state": np.arange(states.count),
               "segment": np.arange(len(segments.starts)), "contact_kind": np.array(impacts.CONTACT_KINDS)}
-    attrs = {
-        "title": "granpipe run summary",
-        "Gamma": ds.attrs["Gamma"], "phi": ds.attrs["phi"], "N": ds.attrs["N"], "f": ds.attrs["f"],
-        "scene": ds.attrs["scene"],
-        **{name: ds.attrs[name] for name in PROVENANCE_ATTRS if name in ds.attrs},
-        "analysis_window": [w0, w1], "energy_window": [e0, e1],
-        "lock_min_resultant": modes.LOCK_MIN_RESULTANT,
-        "lock_min_count_regularity": modes.LOCK_MIN_COUNT_REGULARITY,
-        "lock_min_presence": modes.LOCK_MIN_PRESENCE,
-        "mode_rule": "n = round(E_t / E_1) in 1..N where both walls are phase-locked, else 0; "
-                     "n_resonant_count: the count rule, for comparison (granpipe.analysis.modes)",
-        "changepoint_method": "PELT, l2 cost (as ruptures.KernelCPD linear), penalty_scale * log(P) * sum of feature noise^2",
-        "changepoint_penalty_scale": penalty_scale,
-        "changepoint_min_segment_periods": min_segment_periods,
-        "transient_method": "MSER on the chain energy of the first regime",
-        "wall_extreme_phase": json.dumps(phase.WALL_EXTREME_PHASE),
-        "contact_durations": "from the run's contact episodes" if episodes_recorded
-                             else "not computed: the run recorded no contact episodes (observables.episodes)",
-    }
-    return make_dataset(data, coords, attrs)
+    return make_dataset(data, coords, _summary_attrs(ds, window, energy_window, penalty_scale,
+                                                     min_segment_periods, episodes_recorded))
