@@ -24,7 +24,8 @@ def test_fig10_stacks_the_occupation_of_each_level(occ, tmp_path):
     np.testing.assert_array_equal(a["Gamma"], [17, 19, 21, 25])
     assert a["occupation"].shape == (4, 6)
     fig = fig10_occupation.plot(occ)
-    assert [ax.get_title() for ax in fig.axes[:2]] == ["N = 3 (3 runs of 6000 periods)", "N = 5 (3 runs of 6000 periods)"]
+    titles = [ax.get_title() for ax in fig.axes[:2]]
+    assert titles == ["N = 3 (3 runs of 6000 periods)", "N = 5 (3 runs of 6000 periods)"]
     ax = fig.axes[1]
     # stacked: the top edge of the last level's area is the summed occupation
     top = ax.collections[5].get_paths()[0].vertices[:, 1].max()

@@ -63,6 +63,7 @@ steady_wall_clock              setting         s      mean wall time of a run
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, fields
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -192,36 +193,79 @@ def _null_distance(reference: Sequence[Outcome], replicas: int, labels: Sequence
     return float(np.percentile(distances, 95))
 
 
-def steady_state_ladder(*, Gamma: float, N: int, phi: float, frequency_Hz: float, periods: int,
-                        transient_periods: int, replicas: int, contact_steps: Sequence[int],
-                        dt_s: Sequence[float], verlet_replicas: int, verlet_periods: int,
-                        verlet_transient_periods: int, reference_contact_steps: int, seed: int,
-                        min_state_periods: int, bootstrap: int) -> xr.Dataset:
-    """Steady-state statistics of each setting over replicas against a fine event run
-    (see the module docstring).
+@dataclass(frozen=True)
+class SteadyStateLadder:
+    """What the steady-state ladder runs (the config's ``accuracy.steady_state``).
 
     The point: Gamma [1], N, phi [1], frequency_Hz [Hz], the rest of the scene
-    granpipe.scene's defaults. Each event setting and the reference (event at
-    ``reference_contact_steps``) run the same ``replicas`` starts
-    (granpipe.starts, ``seed``) for ``periods`` periods; Verlet settings the
-    first ``verlet_replicas`` of them for ``verlet_periods``. ``bootstrap``
-    resamples give the 95 % intervals. Returns dim steady_setting; the
-    attributes name the point and the reference.
+    granpipe.scene's defaults. Each event setting (``contact_steps``) and the
+    reference (event at ``reference_contact_steps``) run the same ``replicas``
+    starts (granpipe.starts, ``seed``) for ``periods`` periods, the first
+    ``transient_periods`` unrecorded; Verlet settings (``dt_s`` [s]) the first
+    ``verlet_replicas`` of them for ``verlet_periods`` (``verlet_transient_periods``).
+    A run ends in a state that lasted ``min_state_periods``; ``bootstrap``
+    resamples give the 95 % intervals.
     """
-    base = Scene.from_dict({"grains": {"N": N}, "tube": {"phi": phi},
-                            "drive": {"Gamma": Gamma, "frequency_Hz": frequency_Hz},
-                            "observables": {"episodes": False}})
-    settings = _settings(dt_s, contact_steps)
+
+    Gamma: float
+    N: int
+    phi: float
+    frequency_Hz: float
+    periods: int
+    transient_periods: int
+    replicas: int
+    contact_steps: tuple[int, ...]
+    dt_s: tuple[float, ...]
+    verlet_replicas: int
+    verlet_periods: int
+    verlet_transient_periods: int
+    reference_contact_steps: int
+    seed: int
+    min_state_periods: int
+    bootstrap: int
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, object]) -> "SteadyStateLadder":
+        """The settings from a mapping of the field names (a config section), unknown or
+        missing names refused by name."""
+        names = [f.name for f in fields(cls)]
+        unknown = sorted(set(values) - set(names))
+        missing = [n for n in names if n not in values]
+        if unknown or missing:
+            raise ValueError(f"accuracy.steady_state: {'unknown ' + ', '.join(unknown) if unknown else ''}"
+                             f"{'; ' if unknown and missing else ''}"
+                             f"{'missing ' + ', '.join(missing) if missing else ''}; it takes {', '.join(names)}")
+        return cls(**{**values, "contact_steps": tuple(values["contact_steps"]), "dt_s": tuple(values["dt_s"])})
+
+    def base_scene(self) -> Scene:
+        """The point's scene: granpipe.scene's defaults, episodes off."""
+        return Scene.from_dict({"grains": {"N": self.N}, "tube": {"phi": self.phi},
+                                "drive": {"Gamma": self.Gamma, "frequency_Hz": self.frequency_Hz},
+                                "observables": {"episodes": False}})
+
+    def outcomes(self, base: Scene, integrator: str, integ: dict) -> tuple[list[Outcome], float]:
+        """Where the replicas of one setting end, and their mean wall time [s]: Verlet's
+        fewer and shorter runs, or the event integrator's."""
+        if integrator == "verlet":
+            return _replica_outcomes(base, integ, self.verlet_periods, self.verlet_transient_periods,
+                                     self.verlet_replicas, self.seed, self.min_state_periods)
+        return _replica_outcomes(base, integ, self.periods, self.transient_periods, self.replicas, self.seed,
+                                 self.min_state_periods)
+
+
+def steady_state_ladder(ladder: SteadyStateLadder) -> xr.Dataset:
+    """Steady-state statistics of each setting over replicas against a fine event run
+    (see the module docstring and :class:`SteadyStateLadder`). Returns dim
+    steady_setting; the attributes name the point and the reference."""
+    base = ladder.base_scene()
+    settings = _settings(ladder.dt_s, ladder.contact_steps)
     for _, integ in settings[:1] + settings[-1:]:
         simulate(base.replace(integration={**integ, "periods": 2, "transient_periods": 1}), progress=False)
-    reference, ref_wall = _replica_outcomes(base, {"integrator": "event", "contact_steps": reference_contact_steps},
-                                            periods, transient_periods, replicas, seed, min_state_periods)
-    runs = [_replica_outcomes(base, integ, verlet_periods, verlet_transient_periods, verlet_replicas, seed,
-                              min_state_periods) if name == "verlet"
-            else _replica_outcomes(base, integ, periods, transient_periods, replicas, seed, min_state_periods)
-            for name, integ in settings]
+    reference, ref_wall = ladder.outcomes(base, "event", {"integrator": "event",
+                                                          "contact_steps": ladder.reference_contact_steps})
+    runs = [ladder.outcomes(base, name, integ) for name, integ in settings]
     labels = label_order(o.label for outcomes, _ in runs + [(reference, 0)] for o in outcomes if o.resolved)
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(ladder.seed)
     out = {name: np.full(len(settings), math.nan) for name in (
         "steady_energy_error", "steady_phase_error", "steady_fraction_distance", "steady_wall_clock",
         *(f"steady_{q}_{end}" for q in ("energy_error", "phase_error", "fraction_distance")
@@ -232,7 +276,7 @@ def steady_state_ladder(*, Gamma: float, N: int, phi: float, frequency_Hz: float
     fractions = np.zeros((len(settings), len(labels) + 1))
     for i, ((name, _), (outcomes, wall)) in enumerate(zip(settings, runs)):
         energy, phase, distance, shared = steady_errors(outcomes, reference, labels)
-        draws = _bootstrap(outcomes, reference, labels, rng, bootstrap)
+        draws = _bootstrap(outcomes, reference, labels, rng, ladder.bootstrap)
         for k, q in enumerate(("energy_error", "phase_error", "fraction_distance")):
             out[f"steady_{q}"][i] = (energy, phase, distance)[k]
             finite = draws[:, k][np.isfinite(draws[:, k])]
@@ -241,15 +285,16 @@ def steady_state_ladder(*, Gamma: float, N: int, phi: float, frequency_Hz: float
         out["steady_shared_states"][i] = shared
         out["steady_wall_clock"][i] = wall
         out["steady_replicas"][i] = len(outcomes)
-        out["steady_periods"][i] = verlet_periods if name == "verlet" else periods
+        out["steady_periods"][i] = ladder.verlet_periods if name == "verlet" else ladder.periods
         fractions[i] = _fractions(outcomes, labels)
     out["steady_fraction_distance_null"] = np.array([
-        _null_distance(reference, int(k), labels, rng, bootstrap) for k in out["steady_replicas"]])
+        _null_distance(reference, int(k), labels, rng, ladder.bootstrap) for k in out["steady_replicas"]])
     data = {**_setting_columns("steady", settings), **out, "steady_fraction": fractions}
     coords = {"steady_setting": np.arange(len(settings)),
               "steady_outcome": np.array([*labels, "unresolved"])}
-    attrs = {"title": "granpipe steady-state accuracy ladder", "Gamma": Gamma, "N": N, "phi": phi,
-             "f": frequency_Hz, "reference_contact_steps": reference_contact_steps, "replicas": replicas,
+    attrs = {"title": "granpipe steady-state accuracy ladder", "Gamma": ladder.Gamma, "N": ladder.N,
+             "phi": ladder.phi, "f": ladder.frequency_Hz, "reference_contact_steps": ladder.reference_contact_steps,
+             "replicas": ladder.replicas,
              "reference_wall_clock_s": ref_wall,
              "reference_fractions": _fractions(reference, labels).tolist()}
     return make_dataset(data, coords, attrs)
@@ -257,9 +302,9 @@ def steady_state_ladder(*, Gamma: float, N: int, phi: float, frequency_Hz: float
 
 def accuracy_cost(collisions: Mapping[str, object], steady_state: Mapping[str, object]) -> xr.Dataset:
     """Both ladders in one Dataset (SPEC Fig. 8): ``collisions`` are the
-    keyword arguments of :func:`collision_ladder`, ``steady_state`` those of
-    :func:`steady_state_ladder` (the config's ``accuracy`` section)."""
-    ds = xr.merge([collision_ladder(**collisions), steady_state_ladder(**steady_state)],
-                  combine_attrs="drop_conflicts")
+    keyword arguments of :func:`collision_ladder`, ``steady_state`` the fields of
+    :class:`SteadyStateLadder` (the config's ``accuracy`` section)."""
+    steady = steady_state_ladder(SteadyStateLadder.from_mapping(steady_state))
+    ds = xr.merge([collision_ladder(**collisions), steady], combine_attrs="drop_conflicts")
     ds.attrs["title"] = "granpipe accuracy-cost ladder (SPEC Fig. 8)"
     return ds

@@ -109,7 +109,8 @@ def fig3_numbers(fit: xr.Dataset) -> str:
         lines.append(
             f"{wall} wall: theta_c = ({number(one['phase_fit_intercept'], 4)} +- "
             f"{number(one['phase_fit_intercept_stderr'], 2)}) + ({number(one['phase_fit_slope'], 4)} +- "
-            f"{number(one['phase_fit_slope_stderr'], 2)}) Gamma, from {plural(one['phase_fit_points'], 'locked point')} "
+            f"{number(one['phase_fit_slope_stderr'], 2)}) Gamma, "
+            f"from {plural(one['phase_fit_points'], 'locked point')} "
             f"with Gamma in [{number(one['phase_fit_Gamma_min'])}, {number(one['phase_fit_Gamma_max'])}]")
     return "The linear fits (periods; +-: one standard error):\n\n" + bullets(lines)
 
@@ -210,28 +211,34 @@ def _at_points(occ: xr.Dataset):
         yield int(n_grains), points
 
 
+def _onsets(occ: xr.Dataset, n_grains: int) -> list[str]:
+    """Each level's onset Gamma with its interval, or 'below the grid'."""
+    values = [occ[v].sel(N=n_grains).values.ravel()[: n_grains + 1]
+              for v in ("onset_Gamma", "onset_Gamma_low", "onset_Gamma_high")]
+    return [f"{mode_name(n)} at {_interval(o, lo, hi, 3)}" if np.isfinite(o) else f"{mode_name(n)} below the grid"
+            for n, (o, lo, hi) in enumerate(zip(*values)) if not np.isnan(o)]
+
+
+def _top_shares(p: xr.Dataset, n_grains: int) -> str:
+    """The two most occupied levels of a point with their intervals [%]."""
+    share = p["occupation"].values[: n_grains + 1]
+    low, high = p["occupation_low"].values, p["occupation_high"].values
+    top = [int(k) for k in np.argsort(-np.nan_to_num(share))[:2] if share[k] > 0]
+    return ", ".join(f"{mode_name(k)} {_interval(100 * share[k], 100 * low[k], 100 * high[k])} %" for k in top)
+
+
 def fig10_numbers(occ: xr.Dataset) -> str:
     """Per N: each Gamma's mean level and its two most occupied levels with 95 % intervals,
-    the onsets, and where the paper's start sits (granpipe.analysis.occupation)."""
+    the onsets, and the runs behind them (granpipe.analysis.occupation)."""
     lines = []
     for n_grains, points in _at_points(occ):
-        parts = []
-        for gamma, p in points:
-            share = p["occupation"].values[: n_grains + 1]
-            top = [int(k) for k in np.argsort(-np.nan_to_num(share))[:2] if share[k] > 0]
-            shares = ", ".join(
-                f"{mode_name(k)} {_interval(100 * share[k], 100 * float(p['occupation_low'][k]), 100 * float(p['occupation_high'][k]))} %"
-                for k in top)
-            parts.append(f"Gamma {gamma:g}: mean n {number(float(p['mean_level']), 3)}; {shares}")
-        onsets = [(f"{mode_name(n)} at {_interval(float(o), float(lo), float(hi), 3)}" if np.isfinite(o)
-                   else f"{mode_name(n)} below the grid")
-                  for n, (o, lo, hi) in enumerate(zip(*(occ[v].sel(N=n_grains).values.ravel()[: n_grains + 1]
-                                                          for v in ("onset_Gamma", "onset_Gamma_low", "onset_Gamma_high"))))
-                  if not np.isnan(o)]
+        parts = [f"Gamma {gamma:g}: mean n {number(float(p['mean_level']), 3)}; {_top_shares(p, n_grains)}"
+                 for gamma, p in points]
         runs = int(np.nanmax([float(p["runs"]) for _, p in points])) if points else 0
         periods = int(np.nanmax([float(p["run_periods"]) for _, p in points])) if points else 0
         lines.append(f"N = {n_grains} ({plural(runs, 'run')} of {periods} periods a point): " + "; ".join(parts)
-                     + f". Onsets (occupation above the level below's, 95 % bootstrap): {', '.join(onsets) or 'none'}")
+                     + ". Onsets (occupation above the level below's, 95 % bootstrap): "
+                     + (", ".join(_onsets(occ, n_grains)) or "none"))
     return ("Time in each level (% of the analysed time, 95 % block-bootstrap intervals), "
             "granpipe.analysis.occupation:\n\n" + bullets(lines))
 

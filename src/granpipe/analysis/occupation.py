@@ -349,7 +349,8 @@ class _EnergyLevel:
         self.shape = (run.sizes["period"],)
 
     def __getitem__(self, where: slice) -> np.ndarray:
-        return (np.asarray(self.run["kinetic_energy"][where]) + np.asarray(self.run["elastic_energy"][where])) / self.e_1
+        kinetic = np.asarray(self.run["kinetic_energy"][where])
+        return (kinetic + np.asarray(self.run["elastic_energy"][where])) / self.e_1
 
 
 def states_of_replicas(study: xr.Dataset, **options) -> list[RunStates]:
@@ -390,7 +391,8 @@ def gamma_quantile(shape: int, probability: float) -> float:
     return 0.5 * (low + high)
 
 
-def residence_interval(exposure: float, exits: int, confidence: float = CONFIDENCE) -> tuple[float, float, float, float]:
+def residence_interval(exposure: float, exits: int,
+                       confidence: float = CONFIDENCE) -> tuple[float, float, float, float]:
     """(tau, low, high, one-sided lower bound) [periods] of an exponential dwell from
     the time spent in a state and the exits seen (module docstring); tau and high
     are inf with no exit."""
