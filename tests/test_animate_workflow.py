@@ -70,16 +70,18 @@ def replica_run():
     return run
 
 
-def test_the_re_simulation_equals_the_run_up_to_its_trajectory_window(replica_run):
+def test_the_re_simulation_is_the_run_itself(replica_run):
     again = clips.resimulate(replica_run, (8.0, 10.0), 2.0e-4)
     assert "x" in again and again.attrs["replica"] == 2
     comparison = clips.compare_runs(replica_run, again, (8.0, 10.0))
-    assert comparison.identical_before >= 8             # bit-identical before the window
+    assert comparison.first_differing_period is None and comparison.identical_before == 12
     for name in comparison.variables:
-        np.testing.assert_array_equal(replica_run[name].values[:8], again[name].values[:8], err_msg=name)
-    # from the window on only rounding differs: samples end free flights (granpipe.clips)
-    assert comparison.clip_energy_max_relative_deviation < 1e-6
+        np.testing.assert_array_equal(replica_run[name].values, again[name].values, err_msg=name)
+    assert comparison.clip_energy_max_relative_deviation == 0.0
     assert comparison.clip_impact_counts_equal
+    for name in replica_run.data_vars:
+        if name.startswith("final_"):
+            np.testing.assert_array_equal(replica_run[name].values, again[name].values, err_msg=name)
     # the same scene without a trajectory is the run itself, bit for bit
     assert clips.compare_runs(replica_run, simulate(scene_of(replica_run), progress=False),
                               (8.0, 10.0)).first_differing_period is None
@@ -143,4 +145,5 @@ def test_the_clip_rules_render_what_the_report_shows(tmp_path):
         assert "data:image/gif;base64," in (folder / f"{clip}.html").read_text()
         assert (folder / f"{clip}.rst").read_text().strip()
     chosen = json.loads((folder / "switch.json").read_text())
-    assert chosen["comparison"]["identical_before"] >= chosen["window_periods"][0] - 1
+    assert chosen["comparison"]["first_differing_period"] is None
+    assert "watching a run never changes it" in (folder / "switch.rst").read_text()

@@ -136,9 +136,9 @@ def test_summarize_run_finds_the_contacts_of_a_continued_run():
 
 PRESSED = {"drive": {"Gamma": 2.0}, "effects": {"gravity": True, "gravity_m_s2": -200.0},
            "observables": {"trajectory_interval_s": 2e-5}}
-"""Gravity (20 g against the walls' 2 g) holds the chain on the left wall. (No trajectory
-window ends where such a run ends: the event integrator then never returns, a kernel
-bug left to its owner.)"""
+"""Gravity (20 g against the walls' 2 g) holds the chain on the left wall. (A window that
+ends where such a run ends once hung the event integrator:
+tests/test_hard_cases.py::test_pressed_chain_with_a_window_to_the_run_s_end_returns.)"""
 
 
 def _pressed(integrator: str, gamma: float, periods: int, window) -> Scene:

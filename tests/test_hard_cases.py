@@ -452,3 +452,46 @@ def test_grazing_impact_in_vibrated_tube(integrator):
     first = ds.isel(episode=0)
     assert int(first.episode_contact) == 0
     assert float(first.episode_entry_speed) < 1.0e-3 * v0
+
+
+# --- no scene hangs the kernel (issue 21, item 2) --------------------------------------------------------
+
+PRESSED = {"drive": {"Gamma": 2.0}, "effects": {"gravity": True, "gravity_m_s2": -200.0},
+           "integration": {"integrator": "event", "periods": 3}}
+"""Gravity (20 g against the walls' 2 g) holds the chain on the left wall."""
+
+
+def test_pressed_chain_with_a_window_to_the_run_s_end_returns():
+    """A trajectory window that ends where the run ends, a chain pressed on a wall
+    by gravity (20 g against the walls' 6 g): the event integrator never returned
+    here at 2480aa6, where the case was found (tests/test_continue.py); main
+    (3a24131) returns, and now no sample bounds any move (granpipe.kernels.samples)."""
+    scene = Scene.from_dict({**PRESSED, "drive": {"Gamma": 6.0},
+                             "observables": {"trajectory_windows": [[2, 3]], "trajectory_interval_s": 2e-5}})
+    ds = simulate(scene, progress=False)
+    t = ds.time.values
+    # 1000 intervals, or 1001 where the summed interval ends just below the window's end
+    assert len(t) in (1000, 1001) and 3 / 50.0 - 2e-5 <= t[-1] < 3 / 50.0
+    d = physics.derive(scene)
+    # pressed: the left contact stays closed, near the Hertz overlap under the chain's
+    # weight N m g (the walls' 6 g change that force by 30 %; measured: within 23 %)
+    overlap = d.radius_m + ds.wall_position.values[:, 0] - ds.x.values[:, 0]
+    static = (5 * d.mass_kg * 200.0 / d.k_wall) ** (2 / 3)
+    assert np.abs(overlap / static - 1).max() < 0.3
+    assert (ds.wall_force.values[:, 0] > 0).all()
+    assert (np.diff(ds.x.values, axis=1) > 0).all()
+
+
+def test_the_progress_guard_stops_a_stalled_kernel(monkeypatch):
+    """Forced: with a bound of no moves in a row without progress, the first
+    events that fall on one instant (the chain starts touching, at rest, under
+    gravity) stop the run with an error that names the scene and the time."""
+    import granpipe.simulate as simulate_module
+    from granpipe.simulate import SimulationError
+
+    monkeypatch.setattr(simulate_module, "stall_moves", lambda n_grains: 0)
+    with pytest.raises(SimulationError, match=(
+            r"simulation of N = 5, phi = 0.5, Gamma = 2, f = 50 Hz stopped at t = [0-9.e-]+ s: the event "
+            r"integrator made no progress in simulated time in period \d+: 1 moves in a row left its time "
+            r"unchanged")):
+        simulate(Scene.from_dict(PRESSED), progress=False)

@@ -117,11 +117,16 @@ def test_numbers_say_n_a_rather_than_nan():
 def test_the_switch_caption_states_the_switch_and_how_the_replay_matches():
     choice = {"run": "results/runs/a.nc", "summary": "s.nc", "period": 560, "from_state": "n = 2 (PRM)",
               "to_state": "n = 3 (CRM)", "kind": "switch"}
-    comparison = {"identical_before": 558, "clip_energy_max_relative_deviation": 3.2e-9,
-                  "clip_impact_counts_equal": True}
-    text = report.switch_clip_numbers(choice, comparison, (558.0, 563.0))
+    same = {"first_differing_period": None, "identical_before": 1000, "clip_energy_max_relative_deviation": 0.0,
+            "clip_impact_counts_equal": True}
+    text = report.switch_clip_numbers(choice, same, (558.0, 563.0))
     assert "n = 2 (PRM) -> n = 3 (CRM) at period 560 of ``results/runs/a.nc``" in text
-    assert "periods 558 to 563" in text and "before period 558" in text and "3.2e-09" in text
+    assert "periods 558 to 563" in text and "bit-identical to the original in every per-period variable:" in text
+    assert "before period" not in text and "bug" not in text
+    comparison = {"first_differing_period": 558, "identical_before": 558,
+                  "clip_energy_max_relative_deviation": 3.2e-9, "clip_impact_counts_equal": True}
+    drifted = report.switch_clip_numbers(choice, comparison, (558.0, 563.0))
+    assert "before period 558" in drifted and "3.2e-09" in drifted and "a bug to report" in drifted
     quiet = report.switch_clip_numbers({**choice, "kind": "no switch", "to_state": "n = 2 (PRM)"},
                                        {**comparison, "clip_impact_counts_equal": False}, (558.0, 563.0))
     assert "no run of the study switches" in quiet and "n = 2 (PRM) from period 560" in quiet

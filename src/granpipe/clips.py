@@ -15,19 +15,16 @@ its samples for the one clip). So the clip is made in three steps:
   run's recorded part;
 * :func:`resimulate` runs the same scene again (runs are deterministic given
   scene and start: granpipe.starts) with a trajectory window on the clip,
-  and :func:`compare_runs` measures how far it stays from the original.
+  and :func:`compare_runs` checks that it is the original.
 
-What the comparison finds, and why: the event integrator ends each free
-flight at the next trajectory sample (granpipe.kernels.event, "horizons"),
-so a run with a trajectory window takes its steps at other times from the
-window's start on. Up to the window's first period the re-simulation is
-bit-identical to the original in every per-period variable; from there on
-the two differ by rounding (relative 1e-8 to 1e-7 in the first period's
-energies), which a chaotic state amplifies. The clip therefore starts a few
-periods before the switch (``periods_before``), and the comparison reports
-the first period that differs, the largest relative deviation of the
-energies in the clip and whether the impact counts, and so the switch, are
-the same there.
+The re-simulation is the original run, bit for bit: observing never steers
+the integrators (the event integrator reads its samples off the flights,
+steps and closed-form pairs it takes anyway, granpipe.kernels.samples;
+tests/test_observation.py), so the clip shows the switch the study found.
+The comparison still checks every per-period variable and reports the first
+period that differs, the largest relative deviation of the energies in the
+clip and whether the impact counts are the same there: a difference would be
+a bug, and the caption would say so rather than hide it.
 """
 
 from __future__ import annotations

@@ -133,7 +133,7 @@ RUN_STATE_VARIABLES = (
      "the event integrator's clock; the reference integrator's time is steps times dt"),
     ("steps", (), "1", "integrator steps since the start of the first run of the chain of continuations"),
     ("events", (), "1", "contact events since the start of the first run (event integrator)"),
-    ("trajectory_window", (), "1", "index of the current trajectory window"),
+    ("trajectory_window", (), "1", "index of the current trajectory window", "0 once no sample is left"),
     ("period", (), "1", "period index of the state",
      "the state is at the start of this period (unless integration.duration_s ended the run inside the one before)"),
 )

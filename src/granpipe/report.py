@@ -232,12 +232,16 @@ def switch_clip_numbers(choice: Mapping, comparison: Mapping, window: Sequence[f
             else "impact counts that differ from the original's in the clip")
     change = (f"{choice['to_state']} from period {choice['period']}" if choice["kind"] == "no switch"
               else f"{choice['from_state']} -> {choice['to_state']} at period {choice['period']}")
+    if comparison.get("first_differing_period", -1) is None:
+        replay = ("bit-identical to the original in every per-period variable: watching a run never changes "
+                  "it (granpipe.clips)")
+    else:
+        replay = (f"bit-identical to the original in every per-period variable before period "
+                  f"{comparison['identical_before']}, then within a relative "
+                  f"{number(comparison['clip_energy_max_relative_deviation'], 2)} in the energies, with {same}; "
+                  f"a watched run should be the run itself, so this is a bug to report (granpipe.clips)")
     return (f"{what}: {change} of ``{choice['run']}``; the clip shows periods {window[0]:g} to "
-            f"{window[1]:g}. The run was simulated "
-            f"again with a trajectory window: bit-identical to the original in every per-period variable "
-            f"before period {comparison['identical_before']}, then within a relative "
-            f"{number(comparison['clip_energy_max_relative_deviation'], 2)} in the energies, with {same} "
-            f"(granpipe.clips says why the trajectory's samples perturb the rounding).\n")
+            f"{window[1]:g}. The run was simulated again with a trajectory window: {replay}.\n")
 
 
 FIGURE_NUMBERS: dict[str, Callable[..., str]] = {

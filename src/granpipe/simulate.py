@@ -120,7 +120,27 @@ def kernel_params(scene: Scene, d: physics.Derived, first_period: int = 0) -> np
     p[L.P_CLOSED_FORM] = 1.0 if scene.integration.closed_form_pairs else 0.0
     p[L.P_SWITCH] = L.SWITCH_RAMP if scene.contact.switch == "ramp" else L.SWITCH_HYSTERESIS
     p[L.P_SWITCH_WIDTH] = scene.contact.switch_width_m_s
+    p[L.P_STALL_MOVES] = stall_moves(scene.grains.N)
     return p
+
+
+STALL_MOVES_PER_CONTACT = 64
+"""The event integrator's progress guard: how many moves (flights, steps, events) in a
+row may leave its time unchanged, per contact, before it stops with NO_PROGRESS.
+
+Legitimate such moves are events that fall on one instant, taken one after
+another (a contact that starts where another ends, a flight's contact reached
+while a cluster steps). Measured on main with the guard forced lower (300
+periods each: N = 2, 5, 8, 10; Gamma 0 to 40; phi 0.5 to 0.99; gravity
+pressing the chain on a wall; ramp, sign switch, hysteresis; integrated pairs;
+a trajectory): never more than 2 in a row. 64 per contact (384 at N = 5) is a
+margin of over 100, and costs nothing: a stalled kernel reaches it within
+microseconds."""
+
+
+def stall_moves(n_grains: int) -> int:
+    """Moves in a row without progress in time before the event integrator stops."""
+    return STALL_MOVES_PER_CONTACT * (n_grains + 1)
 
 
 def run_duration_s(scene: Scene, first_period: int = 0) -> float:
@@ -233,6 +253,8 @@ _FAULTS = {
                     "of d; reduce the step or check the scene",
     L.ORDER_VIOLATED: "grains {i0} and {i1} passed through each other (overlap {value:.4g} m > d)",
     L.NOT_FINITE: "grain {g} has a non-finite position or velocity ({value})",
+    L.NO_PROGRESS: "the event integrator made no progress in simulated time in period {index}: {value:.0f} "
+                   "moves in a row left its time unchanged (a kernel bug: please report the scene)",
 }
 
 
@@ -241,9 +263,11 @@ def fault_message(run: KernelRun, status: int) -> str:
     rec = run.recordings
     index = int(rec.counts[L.RC_FAULT_INDEX])
     grain = index if status == L.NOT_FINITE else (0 if index == 0 else n - 1)
-    what = _FAULTS[status].format(value=rec.fault[L.FT_VALUE], i0=index - 1, i1=index, g=grain,
+    what = _FAULTS[status].format(value=rec.fault[L.FT_VALUE], index=index, i0=index - 1, i1=index, g=grain,
                                   side="left" if index == 0 else "right")
-    return f"simulation stopped at t = {rec.fault[L.FT_TIME]:.9g} s: {what}"
+    d = run.derived
+    return (f"simulation of N = {n}, phi = {d.phi:g}, Gamma = {d.Gamma:g}, f = {d.frequency_Hz:g} Hz stopped "
+            f"at t = {rec.fault[L.FT_TIME]:.9g} s: {what}")
 
 
 def run_kernel(scene: Scene, progress: bool | None = None,

@@ -15,7 +15,7 @@ from granpipe.kernels.layout import (
     F_DISSIPATION, F_ENERGY, F_EPISODES, F_GRAVITY, F_IMPACTS, F_TRAJECTORY, F_WALL_MOTION,
     P_AMPLITUDE, P_CLOSED_FORM, P_CONTACT_STEPS, P_DROP_RATIO, P_DT, P_END_TIME, P_ETA_SEP,
     P_FREQUENCY, P_GRAVITY, P_K_GRAIN, P_K_WALL, P_MASS, P_OMEGA, P_OVERLAP_LIMIT, P_RADIUS,
-    P_RECORD_FROM, P_RELOAD_SPEED, P_SWITCH, P_SWITCH_WIDTH, P_TRAJ_INTERVAL, P_X_LEFT0, P_X_RIGHT0,
+    P_RECORD_FROM, P_RELOAD_SPEED, P_STALL_MOVES, P_SWITCH, P_SWITCH_WIDTH, P_TRAJ_INTERVAL, P_X_LEFT0, P_X_RIGHT0,
     SWITCH_RAMP,
 )
 
@@ -37,6 +37,7 @@ Chain = namedtuple("Chain", [
     "gravity",          # [m/s^2]; 0 without gravity
     "overlap_limit", "period", "drop_ratio", "sample_interval", "record_from", "end_time",
     "dt", "contact_steps", "closed_form",
+    "stall_moves",      # event integrator: moves in a row without progress in time before it stops
 ])
 """The scene's scalars [SI] as the kernels use them (see layout.P_*)."""
 
@@ -67,7 +68,7 @@ def read_chain(params, fl):
         overlap_limit=params[P_OVERLAP_LIMIT], period=1.0 / params[P_FREQUENCY],
         drop_ratio=params[P_DROP_RATIO], sample_interval=params[P_TRAJ_INTERVAL],
         record_from=params[P_RECORD_FROM], end_time=params[P_END_TIME], dt=params[P_DT],
-        contact_steps=params[P_CONTACT_STEPS], closed_form=closed_form)
+        contact_steps=params[P_CONTACT_STEPS], closed_form=closed_form, stall_moves=params[P_STALL_MOVES])
 
 
 @njit(cache=True, inline="always")

@@ -45,6 +45,12 @@ than the step's arithmetic (over half the run time). Its scratch arrays are
 allocated once per call by :func:`run_event`. Each period starts afresh from
 the state: the walls' sine, the contacts' forces and the grains' roles are
 recomputed there, so a run continued at a period boundary is bit-identical.
+
+Observation never steers: trajectory samples are read off the moves
+(:mod:`granpipe.kernels.samples`), so no flight, step or pair ends at one. A
+progress guard stops the run (layout.NO_PROGRESS) once
+``params[P_STALL_MOVES]`` moves in a row leave the time unchanged, rather
+than spin (simulate.STALL_MOVES_PER_CONTACT says how the bound was chosen).
 """
 
 import math
@@ -69,6 +75,7 @@ from granpipe.kernels.layout import (
 )
 from granpipe.kernels.locate import EV_END, EV_NONE, EV_RELOAD, EV_START, EV_SWITCH, first_event
 from granpipe.kernels.pairs import no_pairs, open_pair, pair_window, release_pairs
+from granpipe.kernels.samples import samples_at_end, samples_in_move
 from granpipe.kernels.step import new_stages, rk4_step, rkn4_step, step_energy, step_size, take_step
 from granpipe.kernels.walls import ROTATION_MAX, anchor, walls
 
@@ -189,6 +196,7 @@ def _event_periods(fl, k, e, state, recordings, w, pairs, period_from, period_to
     cl = w.cluster
     t = state.scalars[KS_TIME]
     x_sum = 0.0                      # positions summed at the period's start [m] (gravity work)
+    stalled = 0                      # moves in a row that left t unchanged (the progress guard)
 
     for p in range(period_from, period_to):
         t_period_end = min((p + 1) * k.period, k.end_time)
@@ -213,18 +221,26 @@ def _event_periods(fl, k, e, state, recordings, w, pairs, period_from, period_to
                 if fl.energy:
                     per[p, PA_KINETIC_INT] += kinetic_integral(k, v, cl.role, t_new - t)
                     per[p, PA_DURATION] += t_new - t
+                if fl.trajectory and state.scalars[KS_NEXT_SAMPLE] < t_new:
+                    samples_in_move(fl, k, e, state, recordings, cl.role, pairs, w.stages, t, t_new, 0.0, False)
                 fly(k, x, v, w.stages.acc, cl.role, t_new - t)
                 sin_t, cos_t = anchor(t_new, k.omega, fl.wall_motion)
             else:
                 # ---- a step of the clusters, retaken to its first event; the rest flies ----
                 t_new, h, event_c, event_kind, event_target, sin1, cos1 = _step_to_first_event(
                     fl, k, e, state, w, t, limit, sin_t, cos_t)
+                if fl.trajectory and state.scalars[KS_NEXT_SAMPLE] < t_new:
+                    _sample_step(fl, k, e, state, recordings, w, pairs, t, t_new, h)
                 if not _advance_step(fl, k, e, state, recordings, w, t_new, h, sin_t, cos_t, sin1, cos1,
                                      recording, p):
                     state.scalars[KS_TIME] = t_new
                     return recordings.counts[RC_STATUS]
                 sin_t, cos_t = sin1, cos1
             refresh = t_new == t_free    # the flights' next contact is reached
+            stalled = stalled + 1 if t_new <= t else 0
+            if rec.stalled(recordings, stalled, k.stall_moves, p, t):
+                state.scalars[KS_TIME] = t
+                return recordings.counts[RC_STATUS]
             if refresh and event_kind == EV_NONE and c_free >= 0:
                 event_c = c_free
                 event_kind = EV_START
@@ -239,10 +255,6 @@ def _event_periods(fl, k, e, state, recordings, w, pairs, period_from, period_to
             if release_pairs(fl, k, e, state, recordings, pairs, t, p) or refresh:
                 _restart(k, e, state, w, pairs, sin_t, cos_t)
                 t_free, c_free = next_contact(k, fl.wall_motion, x, v, cl.role, t, t_period_end)
-            if fl.trajectory and t >= k.record_from and rec.sample_due(state, t):
-                off, _, _ = walls(sin_t, cos_t, k.amplitude, k.omega)
-                rec.take_sample(t, state, k.x_left0 + off, k.x_right0 + off, w.start.force[0],
-                                w.start.force[n], k.sample_interval, recordings)
             if recordings.counts[RC_STATUS] != OK:
                 state.scalars[KS_TIME] = t
                 return recordings.counts[RC_STATUS]
@@ -257,22 +269,32 @@ def _event_periods(fl, k, e, state, recordings, w, pairs, period_from, period_to
     state.scalars[KS_TIME] = t
     for i in range(n):
         state.a[i] = w.stages.acc[i]
-    return OK
+    if fl.trajectory:
+        samples_at_end(fl, k, e, state, recordings, cl.role, pairs, w.stages, t)
+    return recordings.counts[RC_STATUS]
 
 
 @njit(cache=True, inline="always")
 def _horizons(fl, k, state, pairs, t, t_period_end):
     """(how far the next move may go, how far a closed-form pair starting now may
-    last) [s]: the period's end or the next trajectory sample, and any open pair's end."""
+    last) [s]: the period's end and any open pair's end; the period's end. Trajectory
+    samples bound nothing: they are read off the moves (kernels.samples)."""
     horizon = t_period_end
-    if fl.trajectory and state.scalars[KS_NEXT_SAMPLE] < horizon:
-        # samples wait for the recording to start, as in the reference kernel
-        horizon = max(state.scalars[KS_NEXT_SAMPLE], k.record_from, t)
     cf_horizon = horizon
     for c in range(1, state.x.shape[0]):
         if pairs.end[c] < horizon:
             horizon = pairs.end[c]
     return horizon, cf_horizon
+
+
+@njit(cache=True, inline="always")
+def _sample_step(fl, k, e, state, recordings, w, pairs, t, t_new, h):
+    """The trajectory samples due in [t, t_new) of the step just taken (w.stages,
+    w.end): its end's forces and accelerations first, as _advance_step computes them
+    next from the same values."""
+    closed_forces(k, state.contacts, w.cluster, w.end)
+    accelerations(w.cluster, w.end.force, w.stages.acc_end, e.inv_mass, k.gravity)
+    samples_in_move(fl, k, e, state, recordings, w.cluster.role, pairs, w.stages, t, t_new, h, True)
 
 
 @njit(cache=True, inline="always")

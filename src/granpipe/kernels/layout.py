@@ -85,7 +85,8 @@ P_END_TIME = 18          # the run ends here [s] (periods / f unless integration
 P_CLOSED_FORM = 19       # event integrator: 1 to resolve isolated grain pairs in closed form
 P_SWITCH = 20            # eta switch rule: SWITCH_HYSTERESIS or SWITCH_RAMP (contact.switch)
 P_SWITCH_WIDTH = 21      # ramp: width w [m/s] of the overlap-rate band of eta (0: exact sign switch)
-NPARAM = 22
+P_STALL_MOVES = 22       # event integrator: moves in a row that leave the time unchanged before it stops
+NPARAM = 23
 
 # eta switch rules (params[P_SWITCH])
 SWITCH_HYSTERESIS = 0
@@ -161,7 +162,7 @@ RC_EPISODES = 0          # rows filled
 RC_PEAKS = 1
 RC_SAMPLES = 2
 RC_STATUS = 3            # OK or the fault that stopped the run
-RC_FAULT_INDEX = 4       # grain or contact index of a fault
+RC_FAULT_INDEX = 4       # grain or contact index of a fault (NO_PROGRESS: the period)
 RC_DROP_WHEN_FULL = 5    # 1: a full episode or impact buffer counts what it cannot keep (memory limit reached)
 RC_EPISODES_DROPPED = 6  # episodes not kept
 RC_PEAKS_DROPPED = 7     # impacts not kept
@@ -183,6 +184,7 @@ OVERLAP_TOO_LARGE = 4
 ORDER_VIOLATED = 5
 NOT_FINITE = 6
 OUTSIDE_TUBE = 7
+NO_PROGRESS = 8          # event integrator: P_STALL_MOVES moves in a row left the time unchanged
 
 
 def trajectory_columns(n_grains: int) -> int:

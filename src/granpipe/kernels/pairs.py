@@ -5,11 +5,12 @@ mu delta'' = -eta k delta^1.5 and the pair leaves after
 tau = (delta_max / u) I_t (1 + eta^-1/2) at sqrt(eta) u
 (:mod:`granpipe.kernels.contact`). A pair is taken only when a conservative
 bound proves that no third body or wall can touch either grain before it
-ends (:func:`pair_window`), and when it ends before the horizon, which is at
-most the period's end and the next trajectory sample: every period starts,
-and every sample is taken, with all grains at one time and no pair open.
-So the pairs are per-call scratch (:class:`Pairs`), empty at every period
-boundary, never kernel state. Its energy integrals are analytic.
+ends (:func:`pair_window`), and when it ends before the period's end: every
+period starts with all grains at one time and no pair open. So the pairs are
+per-call scratch (:class:`Pairs`), empty at every period boundary, never
+kernel state. Its energy integrals are analytic, and so is its state inside
+the window (:func:`pair_grains_at`), which trajectory samples read: a pair
+never waits for a sample.
 """
 
 import math
@@ -25,6 +26,15 @@ from granpipe.kernels.chain import wall_offset
 from granpipe.kernels.layout import (
     CS_PHASE, PA_DISSIPATED, PA_ELASTIC_INT, PA_KINETIC_INT, PHASE_OPEN, SC_EVENTS,
 )
+
+# Gauss-Legendre nodes and weights on [0, 1] for the Hertz time integral (_hertz_time):
+# 12 nodes reach rounding (3e-16 against the incomplete beta function,
+# tests/test_observation.py::test_pair_interior_follows_the_hertz_law).
+_GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(12)
+_GL_NODES = 0.5 * (_GL_NODES + 1.0)
+_GL_WEIGHTS = 0.5 * _GL_WEIGHTS
+PSI_PEAK = (0.5 * math.pi) ** 0.8
+"""The compression's end in the variable psi of :func:`_hertz_time`."""
 
 Pairs = namedtuple("Pairs", ["end", "start", "xcm", "vcm", "speed", "ratio", "grain"])
 """Closed-form pairs by contact c (float64[C]): end time (inf: none) and start [s],
@@ -190,3 +200,68 @@ def release_pairs(fl, k, e, state, recordings, pairs, t, p):
                 rec.close_episode(cs, c, pairs.end[c], restitution * u, start >= k.record_from, recordings)
             pairs.end[c] = math.inf
     return released
+
+
+@njit(cache=True, inline="always")
+def _hertz_time(psi):
+    """Normalised time u t / delta_max [1] at which an elastic Hertz compression from
+    overlap 0 at speed u reaches z = delta / delta_max = sin(theta)^(4/5), theta = psi^(5/4).
+
+    From (dz/dtau)^2 + z^2.5 = 1: dtau/dtheta = (4/5) sin(theta)^(-1/5), whose
+    singularity at 0 the variable psi = theta^(4/5) removes: dtau/dpsi =
+    (theta / sin theta)^(1/5) = 1 + theta^2 / 30 + O(theta^4), within [1, 1.1].
+    The term theta^2 / 30 = psi^2.5 / 30, not smooth at 0, is integrated exactly,
+    the smooth rest by Gauss-Legendre."""
+    total = 0.0
+    for j in range(_GL_NODES.shape[0]):
+        th = (psi * _GL_NODES[j]) ** 1.25
+        g = (th / math.sin(th)) ** 0.2 if th > 0.0 else 1.0
+        total += _GL_WEIGHTS[j] * (g - th * th / 30.0)
+    return psi * total + psi ** 3.5 / 105.0
+
+
+@njit(cache=True)
+def hertz_compression(tau):
+    """(z, r) of an elastic Hertz compression at normalised time tau = u t / delta_max
+    in [0, I_t] [1]: the overlap over the peak overlap and the overlap rate over the
+    approach speed (r = sqrt(1 - z^2.5)), by Newton's method on psi (_hertz_time,
+    whose slope lies within [1, 1.1])."""
+    psi = min(max(tau, 0.0), PSI_PEAK)
+    for _ in range(40):
+        th = psi ** 1.25
+        slope = (th / math.sin(th)) ** 0.2 if th > 0.0 else 1.0
+        nxt = min(max(psi - (_hertz_time(psi) - tau) / slope, 0.0), PSI_PEAK)
+        done = abs(nxt - psi) <= 1e-15
+        psi = nxt
+        if done:
+            break
+    th = psi ** 1.25
+    return math.sin(th) ** 0.8, math.cos(th)
+
+
+@njit(cache=True, **NO_REFCOUNT)
+def pair_grains_at(c, time_s, pairs, k, e):
+    """(x_left, x_right [m], v_left, v_right [m/s]) of the grains of contact c's open
+    closed-form pair at time_s in its window, for the trajectory samples.
+
+    The centre of mass flies; the overlap follows the exact law, compression at
+    eta = 1 from the start and separation along eta F_el back from the pair's end
+    (eta = pairs.ratio: under the ramp, its corrected energy ratio, so the
+    interior's peak carries the ramp's O(w/u) in place of the band passage), so
+    that the state is continuous at both ends of the window."""
+    g = k.gravity
+    s = time_s - pairs.start[c]
+    u = pairs.speed[c]
+    xcm = pairs.xcm[c] + pairs.vcm[c] * s + 0.5 * g * s * s
+    vcm = pairs.vcm[c] + g * s
+    dmax = law.peak_overlap(k.k_grain, e.mu_grain, u)
+    t_peak = law.time_to_peak(dmax, u)
+    if s <= t_peak:
+        z, r = hertz_compression(s * u / dmax)
+        rate = u * r
+    else:
+        exit_speed = math.sqrt(pairs.ratio[c]) * u
+        z, r = hertz_compression((pairs.end[c] - time_s) * exit_speed / dmax)
+        rate = -exit_speed * r
+    half = 0.5 * dmax * z
+    return xcm - k.radius + half, xcm + k.radius - half, vcm + 0.5 * rate, vcm - 0.5 * rate

@@ -27,7 +27,7 @@ from granpipe.kernels.layout import (
     CS_ENTRY_SPEED, CS_MAX_OVERLAP, CS_PEAK_FORCE, CS_PEAK_TIME, CS_PHASE, CS_START, EP_CONTACT,
     EP_END, EP_ENTRY_SPEED, EP_EXIT_SPEED, EP_MAX_OVERLAP, EP_PEAK_FORCE, EP_PEAK_TIME, EP_START,
     EPISODES_FULL, FT_FIRST_EPISODE_DROPPED, FT_FIRST_PEAK_DROPPED, FT_TIME, FT_VALUE, IMPACTS_FULL,
-    KS_NEXT_SAMPLE, NOT_FINITE, OK, ORDER_VIOLATED, OUTSIDE_TUBE, OVERLAP_TOO_LARGE, PHASE_OPEN,
+    KS_NEXT_SAMPLE, NO_PROGRESS, NOT_FINITE, OK, ORDER_VIOLATED, OUTSIDE_TUBE, OVERLAP_TOO_LARGE, PHASE_OPEN,
     PK_FORCE, PK_TIME, PK_WALL, PS_CAND_FORCE, PS_CAND_TIME, PS_TRACKING, PS_VALLEY, RC_DROP_WHEN_FULL,
     RC_EPISODES, RC_EPISODES_DROPPED, RC_FAULT_INDEX, RC_PEAKS, RC_PEAKS_DROPPED, RC_SAMPLES, RC_STATUS,
     SC_WINDOW, TRAJECTORY_FULL,
@@ -77,6 +77,16 @@ def all_finite(rec, x, v, time_s):
             fail(rec, NOT_FINITE, i, time_s, x[i])
             return False
     return True
+
+
+@njit(cache=True, **NO_REFCOUNT)
+def stalled(rec, moves, limit, period, time_s):
+    """True (and fail) once ``moves`` moves in a row have left the time at time_s [s]:
+    the integrator would spin there instead of returning."""
+    if moves > limit:
+        fail(rec, NO_PROGRESS, period, time_s, moves)
+        return True
+    return False
 
 
 @njit(cache=True, **NO_REFCOUNT)
@@ -188,8 +198,42 @@ def take_sample(t, state, x_left, x_right, f_left, f_right, interval, rec):
 
 
 @njit(cache=True, **NO_REFCOUNT)
+def sample_row(rec, t):
+    """The trajectory row a sample at t [s] goes into, or -1 (and the run fails) if the
+    buffer is full; the caller fills the row's grains and calls :func:`close_sample`."""
+    s = rec.counts[RC_SAMPLES]
+    if s >= rec.trajectory.shape[0]:
+        fail(rec, TRAJECTORY_FULL, 0, t, s)
+        return -1
+    return s
+
+
+@njit(cache=True, **NO_REFCOUNT)
+def close_sample(s, t, x_left, x_right, f_left, f_right, interval, state, rec):
+    """Complete row s (grains filled) with its time [s], the walls' positions [m] and
+    forces [N], count it and schedule the next sample."""
+    traj = rec.trajectory
+    n = state.x.shape[0]
+    traj[s, 0] = t
+    traj[s, 1 + 2 * n] = x_left
+    traj[s, 2 + 2 * n] = x_right
+    traj[s, 3 + 2 * n] = f_left
+    traj[s, 4 + 2 * n] = f_right
+    rec.counts[RC_SAMPLES] = s + 1
+    schedule_sample(state.scalars[KS_NEXT_SAMPLE] + interval, state, rec.windows)
+
+
+@njit(cache=True, **NO_REFCOUNT)
+def skip_sample(interval, state, rec):
+    """Pass over the sample due now (it lies before the recording starts)."""
+    schedule_sample(state.scalars[KS_NEXT_SAMPLE] + interval, state, rec.windows)
+
+
+@njit(cache=True, **NO_REFCOUNT)
 def schedule_sample(candidate, state, windows):
-    """Next sample time at or after ``candidate`` inside a window [s]; inf if none."""
+    """Next sample time at or after ``candidate`` inside a window [s]; inf if none, and
+    then window 0, as in a run that has none: the final state of a watched run is the
+    unwatched run's (tests/test_observation.py)."""
     w = state.counters[SC_WINDOW]
     while w < windows.shape[0]:
         if candidate < windows[w, 0]:
@@ -199,5 +243,5 @@ def schedule_sample(candidate, state, windows):
             state.counters[SC_WINDOW] = w
             return
         w += 1
-    state.counters[SC_WINDOW] = w
+    state.counters[SC_WINDOW] = 0
     state.scalars[KS_NEXT_SAMPLE] = math.inf

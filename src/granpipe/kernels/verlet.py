@@ -64,6 +64,9 @@ def _verlet_periods(flags, params, state, recordings, force, elastic, vh, period
     state.x, .v, .a: positions [m], velocities [m/s], accelerations [m/s^2] at
     step counters[SC_STEP]; a must hold the forces of that state.
     Returns the status code (layout.OK or a fault, with details in recordings).
+    Unlike the event integrator it needs no progress guard: every pass of its loop
+    advances the integer step, and time is step dt. Observation never steers it:
+    the recorders read the state after each step (tests/test_observation.py).
     """
     fl = read_flags(flags)
     k = read_chain(params, fl)
