@@ -218,14 +218,14 @@ def collision_scene(closed_form: bool, wall: bool) -> Scene:
 
 
 @pytest.mark.parametrize("wall, closed_form, tolerance", [
-    (False, True, 1e-12),     # the pair's closed form: exact up to rounding
-    (False, False, 2e-4),     # integrated: RKN4 at 32 steps a contact, and the step's cubic
-    (True, False, 2e-4),
+    (False, True, 1e-12),     # the pair's closed form: exact up to rounding (measured 1e-13)
+    (False, False, 1e-5),     # integrated: RKN4 at 32 steps a contact, and the step's cubics
+    (True, False, 1e-5),
 ])
 def test_samples_follow_the_collision(wall, closed_form, tolerance):
-    """Tolerances are relative to the peak overlap and the approach speed; the
-    integrated ones measured at 2e-5 to 5e-5 (the grading near the overlap's ends
-    dominates)."""
+    """Tolerances are relative to the peak overlap and the approach speed. Measured:
+    the integrated samples within 1.1e-6 of both, the wall force within 1.7e-6 of
+    its peak."""
     scene = collision_scene(closed_form, wall)
     ds = simulate(scene, progress=False)
     t = ds.time.values
