@@ -305,6 +305,27 @@ def test_editing_a_kernel_reruns_every_simulation(done):
     assert sum(rule == "continuation" for rule, _ in planned) == 2
 
 
+def _reversed_keys(value):
+    if isinstance(value, dict):
+        return {name: _reversed_keys(value[name]) for name in reversed(list(value))}
+    if isinstance(value, list):
+        return [_reversed_keys(item) for item in value]
+    return value
+
+
+def test_reordered_and_reformatted_config_reruns_nothing(tmp_path):
+    """The full config, done, then written again with every mapping's keys in
+    reverse order, in flow style and with a comment: the same content, so
+    nothing reruns (Snakemake compares dict params as text, in key order)."""
+    full = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+    work = Workflow.create(tmp_path, full)
+    work.mark_done()
+    text = yaml.safe_dump(_reversed_keys(full), sort_keys=False, default_flow_style=True)
+    assert text != (tmp_path / "config" / "config.yaml").read_text()
+    (tmp_path / "config" / "config.yaml").write_text("# the same study, reformatted\n" + text)
+    assert not work.planned()
+
+
 @pytest.mark.slow
 def test_smoke_config_runs_end_to_end(tmp_path):
     """The CI smoke workflow, for real: every rule runs and every figure appears."""

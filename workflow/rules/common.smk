@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from granpipe.tempfiles import remove_stale_temporaries
+from granpipe.workflow.canonical import canonicalise
 from granpipe.workflow import (
     STATES_STUDIES,
     SWEEP_STUDIES,
@@ -22,6 +23,9 @@ from granpipe.workflow import (
 # Compiled numba kernels are cached under the project and shared by all jobs,
 # so that only the first job of a fresh checkout pays for compilation.
 os.environ.setdefault("NUMBA_CACHE_DIR", str(Path("results/.numba").resolve()))
+
+# Keys in one order before anything reads them: params then compare by content.
+canonicalise(config)
 
 try:
     validate_schema(
