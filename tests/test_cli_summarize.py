@@ -127,3 +127,38 @@ def test_a_damaged_file_is_refused(tmp_path, capsys):
     path.write_bytes(b"not a netCDF file")
     status, _, err = _summarize(capsys, str(path))
     assert status == 2 and "not a readable netCDF file" in err
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory, locked, switching):
+    """A study's batch file holding both runs, as replicas 0 and 1 (granpipe.batchfile)."""
+    from granpipe import batchfile
+
+    runs = {"G35_r0": open_dataset(locked), "G25_r1": open_dataset(switching)}
+    index = {"G35_r0": {"Gamma": 35.0, "replica": 0}, "G25_r1": {"Gamma": 25.0, "replica": 1}}
+    return str(write_netcdf(batchfile.pack(runs, index, "test"), tmp_path_factory.mktemp("study") / "b002.nc"))
+
+
+@pytest.mark.parametrize("selection", [["--gamma", "25", "--replica", "1"], ["--gamma", "25"],
+                                       ["--run", "G25_r1"], []])
+def test_a_run_of_a_study_file_is_summarised_as_its_own_file(study, switching, capsys, selection):
+    target = [study, *selection] if selection else [f"{study}::G25_r1"]
+    status, out, err = _summarize(capsys, *target, "--json")
+    assert status == 0, err
+    status, alone, _ = _summarize(capsys, switching, "--json")
+    assert status == 0
+    strip = lambda text: {k: v for k, v in json.loads(text).items() if k != "file"}
+    assert strip(out) == strip(alone)
+
+
+@pytest.mark.parametrize("selection, message", [
+    ([], "2 runs of the batch match"), (["--gamma", "30"], "0 runs of the batch match Gamma = 30"),
+    (["--run", "G30_r0"], "no run 'G30_r0'")])
+def test_a_study_file_without_one_run_selected_is_refused_naming_the_choices(study, capsys, selection, message):
+    status, out, err = _summarize(capsys, study, *selection)
+    assert status == 2 and message in err and "G35_r0" in err and "Traceback" not in err, err
+
+
+def test_a_selection_on_a_single_run_file_is_refused(locked, capsys):
+    status, _, err = _summarize(capsys, locked, "--replica", "1")
+    assert status == 2 and "holds one run" in err, err

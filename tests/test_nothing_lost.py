@@ -282,32 +282,32 @@ def test_file_without_checksums_still_reads(tmp_path):
 # --- a rule that meets a damaged input has it rebuilt -----------------------------
 
 def _results_tree(root: Path, source: Path) -> dict[str, Path]:
-    batch = root / "results" / "runs" / "f50_N5_phi0.5" / "b001"
-    other = root / "results" / "runs" / "f50_N5_phi0.5" / "b002"
+    batch = root / "results" / "runs" / "f50_N5_phi0.5" / "b001.nc"
+    other = root / "results" / "runs" / "f50_N5_phi0.5" / "b002.nc"
     sweep = root / "results" / "sweeps" / "fig5_energy.nc"
-    for folder in (batch, other, sweep.parent):
+    for folder in (batch.parent, sweep.parent):
         folder.mkdir(parents=True)
     data = source.read_bytes()
-    for target in (batch / "G20.nc", batch / "G21.nc", other / "G40.nc", sweep):
+    for target in (batch, other, sweep):
         target.write_bytes(data)
     return {"batch": batch, "other": other, "sweep": sweep}
 
 
-def test_rule_input_damaged_removes_its_batch_folder(good_summary, tmp_path, monkeypatch):
+def test_rule_input_damaged_removes_its_batch_file(good_summary, tmp_path, monkeypatch):
     path, _ = good_summary
     tree = _results_tree(tmp_path, path)
     monkeypatch.chdir(tmp_path)
-    relative = Path("results/runs/f50_N5_phi0.5/b001/G20.nc")
+    relative = Path("results/runs/f50_N5_phi0.5/b001.nc")
     data = bytearray(relative.read_bytes())
     data[: len(data) // 2] = b"\0" * (len(data) // 2)
     relative.write_bytes(bytes(data))
     with pytest.raises(CorruptDatasetError) as err:
-        open_rule_input(relative)
+        open_rule_input(f"{relative}::G20_r0")   # a run in the batch file
     message = str(err.value)
-    assert str(relative) in message and "removed results/runs/f50_N5_phi0.5/b001" in message
+    assert str(relative) in message and f"removed {relative}" in message
     assert "the next snakemake run rebuilds it" in message
     assert not tree["batch"].exists()   # the job's output: snakemake reruns the job
-    assert (tree["other"] / "G40.nc").exists() and tree["sweep"].exists()
+    assert tree["other"].exists() and tree["sweep"].exists()
 
 
 def test_rule_input_damaged_single_file_is_removed_alone(good_summary, tmp_path):
@@ -317,39 +317,38 @@ def test_rule_input_damaged_single_file_is_removed_alone(good_summary, tmp_path)
     sweep.write_bytes(sweep.read_bytes()[:-100])
     with pytest.raises(CorruptDatasetError, match="removed .*fig5_energy.nc"):
         open_rule_input(sweep)
-    assert not sweep.exists() and sweep.parent.exists() and (tree["batch"] / "G20.nc").exists()
+    assert not sweep.exists() and sweep.parent.exists() and tree["batch"].exists()
 
 
 def test_rule_input_intact_or_missing_removes_nothing(good_summary, tmp_path):
     path, _ = good_summary
     tree = _results_tree(tmp_path, path)
-    assert float(open_rule_input(tree["batch"] / "G20.nc").E_t) > 0
+    assert float(open_rule_input(tree["batch"]).E_t) > 0
     with pytest.raises(FileNotFoundError):
-        open_rule_input(tree["batch"] / "G99.nc")
-    assert sorted(p.name for p in tree["batch"].iterdir()) == ["G20.nc", "G21.nc"]
+        open_rule_input(tree["batch"].parent / "b099.nc")
+    assert sorted(p.name for p in tree["batch"].parent.iterdir()) == ["b001.nc", "b002.nc"]
 
 
 def test_job_output_of():
-    assert job_output_of("results/runs/s/b001/G1.nc") == Path("results/runs/s/b001")
-    assert job_output_of("/x/results/summaries/s/b001/G1.nc") == Path("/x/results/summaries/s/b001")
+    assert job_output_of("results/runs/s/b001.nc::G1_r0") == Path("results/runs/s/b001.nc")
+    assert job_output_of("/x/results/summaries/s/b001.nc::G1_r2") == Path("/x/results/summaries/s/b001.nc")
     assert job_output_of("results/sweeps/fig5.nc") == Path("results/sweeps/fig5.nc")
-    assert job_output_of("elsewhere/runs/s/b001/G1.nc") == Path("elsewhere/runs/s/b001/G1.nc")
 
 
 @pytest.mark.slow
 def test_workflow_rebuilds_a_run_whose_data_is_damaged(tmp_path):
-    """The whole loop, for real: a run file damaged in its data (a flipped byte
+    """The whole loop, for real: a batch file damaged in its data (a flipped byte
     in the time coordinate) passes the parse-time header check; the Fig. 4 job
-    that reads it fails naming the file and removes its batch folder; the next
+    that reads it fails naming the file and removes it; the next
     snakemake run simulates the batch again and draws the figure."""
     from test_workflow import TINY, Workflow
 
     work = Workflow.create(tmp_path, TINY)
-    runs = Path("results/runs/f50_N5_phi0.5/b020")
+    runs = Path("results/runs/f50_N5_phi0.5/b020.nc")
     target = "results/figures/fig4_collisions.png"
     work.snakemake(target)
-    run = work.root / runs / "G20_r0.nc"
-    time_s = open_dataset(run).time.values
+    run = work.root / runs
+    time_s = open_dataset(f"{run}::G20_r0").time.values
     offset = run.read_bytes().find(time_s[len(time_s) // 2:len(time_s) // 2 + 2].tobytes())
     assert offset > 0
     _flip(run, offset + 3, run)
@@ -358,8 +357,8 @@ def test_workflow_rebuilds_a_run_whose_data_is_damaged(tmp_path):
     failed = work.snakemake(target, "--forcerun", "fig4_collisions", check=False)   # --forcerun takes a list
     assert failed.returncode != 0
     log = (work.root / "results" / "logs" / "figures" / "fig4_collisions.log").read_text()
-    assert f"{runs / 'G20_r0.nc'}: not a readable netCDF" in log and f"removed {runs}" in log, log
-    assert not (work.root / runs).exists()
+    assert f"{runs}: not a readable netCDF" in log and f"removed {runs}" in log, log
+    assert not run.exists()
     rebuilt = work.snakemake(target)
     assert "rule simulate" in rebuilt.stdout + rebuilt.stderr
-    assert np.array_equal(open_dataset(run).time.values, time_s)
+    assert np.array_equal(open_dataset(f"{run}::G20_r0").time.values, time_s)

@@ -1,21 +1,31 @@
-"""The content-addressed store (granpipe.store): computed once, reused, remade when damaged."""
+"""Runs made once per recipe: a batch job reuses, by key, what its batch's previous
+files and its checkpoints hold (granpipe.batch), and counts what it simulates."""
 
-import os
-
+import numpy as np
 import pytest
 
-from granpipe import store
+from granpipe import batch, batchfile, store
+from granpipe.datasets import open_dataset
+
+SCENE = {"grains": {"N": 2}, "tube": {"phi": 0.5}, "drive": {"Gamma": 20.0, "frequency_Hz": 50.0},
+         "integration": {"integrator": "verlet", "dt_s": 2.0e-7, "periods": 4, "transient_periods": 2},
+         "observables": {"energy": True, "impacts": True}}
+ANALYSIS = {"window": (2, 4), "energy_window": (3, 4)}
+REPLICAS = {"seed": 7, "velocity_scale": 1.0}
+SOURCES = {"simulation": "sim", "analysis": "ana"}
 
 
-def writer(calls):
-    def make(path):
-        calls.append(path)
-        path.write_text("result")
-    return make
+def runs(gammas=(20.0,), replicas=2):
+    out = {}
+    for gamma in gammas:
+        scene = {**SCENE, "drive": {**SCENE["drive"], "Gamma": gamma}}
+        out.update({f"G{gamma:g}_r{r}": {"scene": scene, "replica": r} for r in range(replicas)})
+    return out
 
 
-def readable(path):
-    return path.read_text() == "result"
+def job(tmp_path, spec, sources=SOURCES):
+    return batch.replica_batch(spec, tmp_path / "runs.nc", tmp_path / "summaries.nc", REPLICAS, ANALYSIS,
+                               sources, tmp_path / "checkpoints")
 
 
 def test_keys_ignore_key_order_and_see_every_value():
@@ -26,43 +36,64 @@ def test_keys_ignore_key_order_and_see_every_value():
     assert len(a) == 64
 
 
-def test_a_result_is_made_once_and_then_linked(tmp_path):
-    calls = []
-    recipe = {"scene": 1}
-    assert store.fetch_or_make(tmp_path / "store", "runs", recipe, tmp_path / "a" / "x.nc",
-                               writer(calls), readable)
-    assert not store.fetch_or_make(tmp_path / "store", "runs", recipe, tmp_path / "b" / "x.nc",
-                                   writer(calls), readable)
-    assert len(calls) == 1
-    entry = store.entry_path(tmp_path / "store", "runs", store.recipe_key(recipe))
-    assert os.path.samefile(entry, tmp_path / "b" / "x.nc")     # a hard link, no second copy
-    assert (tmp_path / "a" / "x.nc").read_text() == "result"
+def test_a_rerun_simulates_only_new_points_and_new_replicas(tmp_path):
+    assert job(tmp_path, runs()).simulated == 2
+    again = job(tmp_path, runs())
+    assert (again.simulated, again.reused) == (0, 2)
+    more = job(tmp_path, runs(replicas=4))                   # K -> 2K: only the new replicas
+    assert (more.simulated, more.reused) == (2, 2)
+    wider = job(tmp_path, runs(gammas=(20.0, 21.0), replicas=4))  # one more Gamma: only its runs
+    assert (wider.simulated, wider.reused) == (4, 4)
+    names = batchfile.run_names(open_dataset(tmp_path / "runs.nc"))
+    assert names == list(runs(gammas=(20.0, 21.0), replicas=4))
+    assert not (tmp_path / "checkpoints").exists()           # removed once the files are written
 
 
-def test_a_damaged_entry_is_made_again(tmp_path):
-    calls = []
-    recipe = {"scene": 2}
-    store.fetch_or_make(tmp_path, "runs", recipe, tmp_path / "out.nc", writer(calls), readable)
-    store.entry_path(tmp_path, "runs", store.recipe_key(recipe)).write_text("garbage")
-    (tmp_path / "out.nc").unlink()
-    assert store.fetch_or_make(tmp_path, "runs", recipe, tmp_path / "out.nc", writer(calls), readable)
-    assert len(calls) == 2 and (tmp_path / "out.nc").read_text() == "result"
+def test_reused_runs_equal_simulated_ones_and_new_analysis_code_resummarises(tmp_path):
+    fresh, reused = tmp_path / "fresh", tmp_path / "reused"
+    fresh.mkdir(), reused.mkdir()
+    job(fresh, runs(replicas=3))
+    job(reused, runs(replicas=1))
+    t = job(reused, runs(replicas=3), sources={**SOURCES, "analysis": "ana2"})
+    assert (t.simulated, t.reused) == (2, 1) and t.analysis > 0
+    a, b = open_dataset(fresh / "runs.nc"), open_dataset(reused / "runs.nc")
+    for name in ("energy_start", "final_x", "final_v", "impact_time"):
+        np.testing.assert_array_equal(a[name].values, b[name].values)   # bit for bit
+    s = open_dataset(reused / "summaries.nc")
+    assert len(set(s["summary_key"].values)) == 3
 
 
-def test_without_hard_links_the_entry_is_copied(tmp_path, monkeypatch):
-    def no_links(*args):
-        raise OSError("cross-device link")
-    monkeypatch.setattr(os, "link", no_links)
-    store.fetch_or_make(tmp_path, "runs", {"scene": 3}, tmp_path / "out.nc", writer([]), readable)
-    assert (tmp_path / "out.nc").read_text() == "result"
-    assert not os.path.samefile(store.entry_path(tmp_path, "runs", store.recipe_key({"scene": 3})),
-                                tmp_path / "out.nc")
+def test_a_job_killed_half_way_keeps_its_finished_runs(tmp_path, monkeypatch):
+    from granpipe import simulate as simulate_module
+
+    real, calls = simulate_module.simulate, []
+
+    def dies_on_the_third(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:
+            raise KeyboardInterrupt  # as a kill between two runs leaves it
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(simulate_module, "simulate", dies_on_the_third)
+    with pytest.raises(KeyboardInterrupt):
+        job(tmp_path, runs(replicas=4))
+    assert not (tmp_path / "runs.nc").exists() and len(list((tmp_path / "checkpoints").glob("*.npz"))) == 2
+    monkeypatch.setattr(simulate_module, "simulate", real)
+    t = job(tmp_path, runs(replicas=4))
+    assert (t.simulated, t.reused) == (2, 2)
+    clean = tmp_path / "clean"
+    clean.mkdir()
+    job(clean, runs(replicas=4))
+    np.testing.assert_array_equal(open_dataset(tmp_path / "runs.nc")["final_x"].values,
+                                  open_dataset(clean / "runs.nc")["final_x"].values)
 
 
-def test_a_failed_make_leaves_nothing(tmp_path):
-    def broken(path):
-        raise RuntimeError("kernel fault")
-    with pytest.raises(RuntimeError):
-        store.fetch_or_make(tmp_path, "runs", {"scene": 4}, tmp_path / "out.nc", broken, readable)
-    assert not (tmp_path / "out.nc").exists()
-    assert not list(tmp_path.rglob("*.nc"))
+def test_a_damaged_previous_file_or_checkpoint_is_made_again(tmp_path):
+    job(tmp_path, runs())
+    data = (tmp_path / "runs.nc").read_bytes()
+    (tmp_path / "runs.nc").write_bytes(data[: len(data) // 2])   # as a cut copy leaves it
+    (tmp_path / "checkpoints").mkdir()
+    (tmp_path / "checkpoints" / ("0" * 64 + ".npz")).write_bytes(b"PK\x03\x04 cut off")
+    t = job(tmp_path, runs())
+    assert t.simulated == 2
+    open_dataset(tmp_path / "runs.nc")  # whole again

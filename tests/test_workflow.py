@@ -157,8 +157,8 @@ def numba_cache(tmp_path_factory):
 
 
 # Two batches simulated and summarised for real (verlet, 4 periods: seconds).
-REAL_TARGETS = ("results/summaries/f50_N5_phi0.5/b016", "results/summaries/f50_N5_phi0.5/b020")
-RUN = "G20_r0.nc"  # replica 0 of the point Gamma = 20 in its batch
+REAL_TARGETS = ("results/summaries/f50_N5_phi0.5/b016.nc", "results/summaries/f50_N5_phi0.5/b020.nc")
+RUN = "G20_r0"  # replica 0 of the point Gamma = 20 in its batch file
 
 
 @pytest.fixture(scope="module")
@@ -336,8 +336,8 @@ def test_smoke_config_runs_end_to_end(tmp_path):
         for ext in ("pdf", "png"):
             assert (tmp_path / "results" / "figures" / f"{name}.{ext}").stat().st_size > 0
     # Gamma = 20 serves Figs. 2 to 6: one run, recording what Figs. 2 and 4 both asked for
-    (shared,) = (tmp_path / "results" / "runs").glob(f"f50_N5_phi0.5/*/{RUN}")
-    observables = json.loads(open_dataset(shared).attrs["scene"])["observables"]
+    shared = tmp_path / "results" / "runs" / "f50_N5_phi0.5" / "b002.nc"  # bins of width 10
+    observables = json.loads(open_dataset(f"{shared}::{RUN}").attrs["scene"])["observables"]
     assert observables["trajectory_windows"] == [[38.0, 40.0], [39.0, 40.0]]
     assert observables["trajectory_interval_s"] == 1.0e-6
 
@@ -345,18 +345,15 @@ def test_smoke_config_runs_end_to_end(tmp_path):
 def test_damaged_run_file_is_planned_and_a_dry_run_deletes_nothing(done):
     """A truncated point file makes its batch a job again (and what reads it);
     the dry run that says so leaves the file as it is; a sound batch stays done."""
-    runs = sorted((done.root / "results" / "runs").glob("*/*"))
-    damaged_batch, sound_batch = runs[0], runs[1]
-    damaged = damaged_batch / f"G{int(damaged_batch.name[1:])}_r0.nc"  # bins of width 1
+    runs = sorted((done.root / "results" / "runs").glob("*/*.nc"))
+    damaged, sound = runs[0], runs[1]
     damaged.write_bytes(b"\x89HDF\r\n\x1a\n" + b"\0" * 64)  # cut-off HDF5
     out = done.dry_run()
     jobs = done.planned()
-    scan, bin_ = damaged_batch.parts[-2:]
-    assert jobs[("simulate", f"scan={scan}, bin={bin_}")] == 1
+    assert jobs[("simulate", f"scan={damaged.parent.name}, bin={damaged.stem}")] == 1
     assert f"{damaged.relative_to(done.root)} is damaged" in out
     assert damaged.read_bytes() == b"\x89HDF\r\n\x1a\n" + b"\0" * 64
-    assert not any(rule == "simulate" and f"bin={sound_batch.name}" in where and sound_batch.parent.name in where
-                   for rule, where in jobs)
+    assert ("simulate", f"scan={sound.parent.name}, bin={sound.stem}") not in jobs
     for flags in (["--lint"], ["--summary"], ["--detailed-summary"]):
         done.snakemake(*flags)
         assert damaged.exists(), flags
@@ -381,11 +378,11 @@ def test_only_a_real_run_removes_temporary_files_and_only_those_of_gone_writers(
     --summary leave every such file; a real run (its onstart) removes the ones
     whose writer is gone: this host's with a dead pid, another host's a day
     old. A live writer's file, and a young one of another host, stay."""
-    runs = ran.root / "results" / "runs" / "f50_N5_phi0.5" / "b020"
-    dead = _leftover(runs, RUN, _dead_pid())
-    alive = _leftover(runs, "G21_r0.nc", os.getpid())
-    foreign_young = _leftover(runs, "G22.nc", 12345, host="node-elsewhere")
-    foreign_old = _leftover(runs, "G23.nc", 12345, host="node-gone")
+    runs = ran.root / "results" / "runs" / "f50_N5_phi0.5"
+    dead = _leftover(runs, "b020.nc", _dead_pid())
+    alive = _leftover(runs, "b021.nc", os.getpid())
+    foreign_young = _leftover(runs, "b022.nc", 12345, host="node-elsewhere")
+    foreign_old = _leftover(runs, "b023.nc", 12345, host="node-gone")
     old = time.time() - 2 * 24 * 3600
     os.utime(foreign_old, (old, old))
     for flags in (["--dry-run"], ["--lint", "text"], ["--summary"], ["--list-changes", "params"]):
@@ -396,7 +393,7 @@ def test_only_a_real_run_removes_temporary_files_and_only_those_of_gone_writers(
     assert f"removed {dead.relative_to(ran.root)}" in proc.stderr, proc.stderr
     assert not dead.exists() and not foreign_old.exists()
     assert alive.exists() and foreign_young.exists()
-    assert {p.name for p in runs.glob("*.nc")} == {RUN}  # the finished file beside them stays
+    assert {p.name for p in runs.glob("*.nc")} == {"b016.nc", "b020.nc"}  # the finished files stay
 
 
 _PAUSED_WRITER = """
@@ -443,40 +440,41 @@ def test_concurrent_runs_and_a_write_in_progress_lose_nothing(ran, tmp_path):
     go.touch()
     assert writer.wait(timeout=60) == 0, writer.stderr.read()
     assert open_dataset(target).attrs["title"] == "a write in progress"
-    for stage in ("runs", "summaries"):  # every point's file is there, whole, and nothing else
-        for batch, point in (("b016", "G16_r0.nc"), ("b020", RUN)):
-            folder = ran.root / "results" / stage / "f50_N5_phi0.5" / batch
-            assert sorted(p.name for p in folder.iterdir()) == [".snakemake_timestamp", point]
-            open_dataset(folder / point)
+    for stage in ("runs", "summaries"):  # every batch file is there, whole, and nothing else
+        folder = ran.root / "results" / stage / "f50_N5_phi0.5"
+        assert sorted(p.name for p in folder.iterdir()) == ["b016.nc", "b020.nc"]
+        for batch, point in (("b016", "G16_r0"), ("b020", RUN)):
+            open_dataset(f"{folder / batch}.nc::{point}")
     assert not list((ran.root / "results").glob("**/*.tmp"))
 
 
 def test_damaged_output_is_rebuilt_in_the_same_run(ran):
     """A real run finds a truncated run file, reruns its batch before the
     summary reads it, and leaves the other batch alone: one run suffices."""
-    damaged = ran.root / "results" / "runs" / "f50_N5_phi0.5" / "b020" / RUN
-    summary = ran.root / "results" / "summaries" / "f50_N5_phi0.5" / "b020" / RUN
-    sound = ran.root / "results" / "runs" / "f50_N5_phi0.5" / "b016" / "G16_r0.nc"
+    damaged = ran.root / "results" / "runs" / "f50_N5_phi0.5" / "b020.nc"
+    summary = ran.root / "results" / "summaries" / "f50_N5_phi0.5" / "b020.nc"
+    sound = ran.root / "results" / "runs" / "f50_N5_phi0.5" / "b016.nc"
     sound_made = sound.stat().st_mtime_ns
     whole = damaged.read_bytes()
     damaged.write_bytes(whole[: len(whole) // 2])
     proc = ran.snakemake(*REAL_TARGETS)
     assert "is damaged (truncated" in proc.stderr, proc.stderr
     assert open_dataset(damaged).sizes == open_dataset_from_bytes(whole).sizes
-    assert open_dataset(summary).attrs["scene"] == open_dataset(damaged).attrs["scene"]
+    assert open_dataset(f"{summary}::{RUN}").attrs["scene"] == open_dataset(f"{damaged}::{RUN}").attrs["scene"]
     assert sound.stat().st_mtime_ns == sound_made
     assert "Nothing to be done" in ran.dry_run(*REAL_TARGETS)
 
 
 def test_a_new_point_in_a_batch_simulates_only_that_point(ran):
     """Adding Gamma = 16.5 to Fig. 3 reruns the batch b016 (its params changed),
-    and the job takes Gamma = 16 from the store: one run simulated, not two."""
+    and the job takes Gamma = 16 from the batch's previous file: one run simulated, not two."""
     ran.write_config(with_change(TINY, lambda c: c["studies"]["fig3_phase"]["grid"].update(Gamma=[16, 16.5, 20])))
     ran.snakemake(REAL_TARGETS[0])
     log = (ran.root / "results" / "logs" / "simulate" / "f50_N5_phi0.5" / "b016.log").read_text()
-    assert "G16.5_r0.nc: simulated" in log and "G16_r0.nc: from the store" in log, log
-    folder = ran.root / "results" / "summaries" / "f50_N5_phi0.5" / "b016"
-    assert sorted(p.name for p in folder.glob("*.nc")) == ["G16.5_r0.nc", "G16_r0.nc"]
+    assert "G16.5_r0: simulated" in log and "G16_r0: reused" in log, log
+    assert "1 simulated, 1 reused" in log, log
+    summaries = open_dataset(ran.root / "results" / "summaries" / "f50_N5_phi0.5" / "b016.nc")
+    assert list(summaries["run"].values) == ["G16_r0", "G16.5_r0"]
 
 
 def open_dataset_from_bytes(data: bytes):
@@ -514,7 +512,7 @@ def test_killed_job_leaves_no_output_and_only_it_reruns(how, tmp_path):
     # a batch that runs for seconds (verlet, 100 periods), so that it can be hit
     slow = {**TINY["scene"]["integration"], "dt_s": 1.0e-8, "periods": 100}
     work = Workflow.create(tmp_path, {**TINY, "scene": {**TINY["scene"], "integration": slow}})
-    target = "results/runs/f50_N5_phi0.5/b020"
+    target = "results/runs/f50_N5_phi0.5/b020.nc"
     env = dict(os.environ, PYTHONPATH=str(work.root / "src"), NUMBA_CACHE_DIR=str(tmp_path / "numba"))
     proc = subprocess.Popen([sys.executable, "-m", "snakemake", "--cores", "1", target], cwd=work.root, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
@@ -531,11 +529,44 @@ def test_killed_job_leaves_no_output_and_only_it_reruns(how, tmp_path):
         os.kill(pid, signal.SIGTERM)
     proc.wait(timeout=120)
     output = proc.stdout.read().decode()
-    # Nothing half-written: a batch folder left behind holds only whole files.
-    for path in (work.root / target).glob("*"):
-        if path.name == ".snakemake_timestamp":  # Snakemake's own marker of a directory output
-            continue
-        assert path.suffix == ".nc" and not path.name.startswith("."), (path, output)
+    # Nothing half-written: no batch file, no temporary file.
+    assert not (work.root / target).exists(), output
+    assert not list((work.root / "results").glob("**/.*.tmp")), output
     replan = work.snakemake("--dry-run", target)
     assert "simulate" in replan.stdout + replan.stderr, output
     assert "Nothing to be done" not in replan.stdout + replan.stderr
+
+
+def test_a_job_killed_mid_batch_keeps_its_finished_runs_and_damages_nothing(tmp_path):
+    """SIGKILL to a simulate job once it has finished a run of its batch of
+    three (issue 21, 5a): no batch file, no temporary file is left, the
+    finished runs wait in the job's checkpoint folder, and the next
+    snakemake simulates only the unfinished runs, then removes the folder."""
+    import signal
+
+    # three replicas of about a second each (verlet, 100 periods at 2e-7 s)
+    config = with_change(TINY, lambda c: (c["scene"]["integration"].update(periods=100),
+                                          c["studies"]["fig3_phase"].update(replicas=3)))
+    work = Workflow.create(tmp_path, config)
+    target = "results/runs/f50_N5_phi0.5/b020.nc"
+    checkpoints = work.root / "results" / "checkpoints" / "runs" / "f50_N5_phi0.5" / "b020"
+    env = dict(work.env(), NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    proc = subprocess.Popen([sys.executable, "-m", "snakemake", "--cores", "1", target], cwd=work.root, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    deadline = time.monotonic() + 300
+    while not list(checkpoints.glob("*.npz")) and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    (pid,) = _job_pids(work.root, "simulate.py") or [None]
+    assert pid and proc.poll() is None, "the job ended before it could be killed"
+    os.kill(pid, signal.SIGKILL)
+    proc.wait(timeout=120)
+    output = proc.stdout.read().decode()
+    finished = len(list(checkpoints.glob("*.npz")))
+    assert 1 <= finished < 3, output
+    assert not (work.root / target).exists(), output
+    assert not list((work.root / "results").glob("**/.*.tmp")), output
+    work.snakemake(target, check=True)
+    log = (work.root / "results" / "logs" / "simulate" / "f50_N5_phi0.5" / "b020.log").read_text()
+    assert f"{3 - finished} simulated, {finished} reused" in log, log
+    assert list(open_dataset(work.root / target)["run"].values) == ["G20_r0", "G20_r1", "G20_r2"]
+    assert not checkpoints.exists()

@@ -162,24 +162,25 @@ def test_plan_of_the_smoke_config_batches_and_names_files():
     assert shared["trajectory_windows"] == [[38, 40], [39, 40]] and shared["episodes"] is True
     assert plan.batches[("f50_N5_phi0.5", "b002")] == [Point(20, 0.5, 5, 50), Point(24, 0.5, 5, 50)]
     # the coexistence study asks Gamma = 20 of N = 5 for 3 replicas; fig3's Gamma = 24 has one
-    assert sorted(plan.batch_runs("f50_N5_phi0.5", "b002")) == ["G20_r0.nc", "G20_r1.nc", "G20_r2.nc",
-                                                                "G24_r0.nc", "G24_r1.nc", "G24_r2.nc"]
-    assert plan.study_batches("runs", "fig3_phase") == ["results/runs/f50_N5_phi0.5/b001",
-                                                       "results/runs/f50_N5_phi0.5/b002"]
+    assert sorted(plan.batch_runs("f50_N5_phi0.5", "b002")) == ["G20_r0", "G20_r1", "G20_r2",
+                                                                "G24_r0", "G24_r1", "G24_r2"]
+    assert plan.study_batches("runs", "fig3_phase") == ["results/runs/f50_N5_phi0.5/b001.nc",
+                                                       "results/runs/f50_N5_phi0.5/b002.nc"]
     assert plan.study_files("summaries", "fig3_phase") == [
-        f"results/summaries/f50_N5_phi0.5/{b}/G{g}_r0.nc" for b, g in (("b001", 16), ("b002", 20), ("b002", 24))]
+        f"results/summaries/f50_N5_phi0.5/{b}.nc::G{g}_r0" for b, g in (("b001", 16), ("b002", 20), ("b002", 24))]
     assert plan.study_replica_files("summaries", "coexistence")[:3] == [
-        f"results/summaries/f50_N2_phi0.5/b001/G16_r{r}.nc" for r in range(3)]
+        f"results/summaries/f50_N2_phi0.5/b001.nc::G16_r{r}" for r in range(3)]
     targets = plan.targets()
     assert "results/figures/fig8_accuracy_cost.png" in targets
     assert sum(t.startswith("results/runs/") for t in targets) == len(plan.batches) == 12
     # a sweep up and down for each of the coexistence study's two scans
     assert sorted(t for t in targets if t.startswith("results/continuation/")) == [
-        f"results/continuation/coexistence/f50_N{n}_phi0.5/{d}" for n in (2, 5) for d in ("down", "up")]
+        f"results/continuation/coexistence/f50_N{n}_phi0.5/{d}/{stage}.nc" for n in (2, 5) for d in ("down", "up")
+        for stage in ("runs", "summaries")]
     steps = plan.sweep_steps("coexistence", "f50_N5_phi0.5", "down")
     assert [step["Gamma"] for step in steps] == [24, 20, 16]
     assert steps[0]["seeds"] == [] and len(steps[1]["seeds"]) == 3
-    assert steps[1]["seeds"][0]["summary"] == "results/summaries/f50_N5_phi0.5/b002/G24_r0.nc"
+    assert steps[1]["seeds"][0]["summary"] == "results/summaries/f50_N5_phi0.5/b002.nc::G24_r0"
 
 
 def test_the_full_config_plan_is_what_the_readme_says():

@@ -1,87 +1,195 @@
 """What one workflow job computes: a batch of runs and their summaries.
 
 A job simulates each run of its batch and summarises it in one process (the
-start-up of a job costs seconds, more than most runs), and writes each result
-to its own file. Every result goes through the store (granpipe.store): a
-run is keyed by its scene (its start included), the attributes that say how
-it started and the digest of the simulation code; a summary by its run's key,
-the analysis code and the windows. A job rerun because one of its runs
-changed therefore recomputes only that run and its summary.
+start-up of a job costs seconds, more than most runs). The summary is made
+from the run the kernel returned, in memory; the job writes two files, the
+batch's runs and the batch's summaries, each one dataset along ``run``
+(granpipe.batchfile), once, at its end, and reads neither back.
+
+Every run has a key (granpipe.store.recipe_key): its scene (its start
+included), the attributes that say how it started and the digest of the
+simulation code; a summary's key adds the analysis code and the windows. A
+job reuses every run and summary whose key it finds in the batch's previous
+files (the rule's outputs are Snakemake ``update`` files, kept until the job
+replaces them) or in its checkpoint folder, where each run is kept as soon
+as it is made and which the job removes once its files are written. So a
+batch rerun because one of its runs changed, or because more replicas were
+asked for, or after the job was killed, simulates only the runs it lacks.
 """
 
 from __future__ import annotations
 
 import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping
+from typing import Callable, Mapping
 
-from granpipe import store
+import xarray as xr
+
+from granpipe import batchfile
 from granpipe.datasets import CorruptDatasetError, open_dataset, write_netcdf
 from granpipe.scene import Scene
 from granpipe.starts import replica_attrs, replica_scene
+from granpipe.store import recipe_key
 
 
-def readable(path: Path) -> bool:
-    """A stored result can be used: it opens and its data pass their checksums."""
+@dataclass
+class Timings:
+    """Seconds a job spent in each part (benchmarks/bench_overhead.py reads them)."""
+
+    kernel: float = 0.0
+    simulate: float = 0.0
+    analysis: float = 0.0
+    io: float = 0.0
+    simulated: int = 0
+    reused: int = 0
+    names: list = field(default_factory=list)
+
+
+class Results:
+    """The runs and summaries of one job, by key: what it may reuse and what it made."""
+
+    def __init__(self, runs_path: Path, summaries_path: Path, checkpoints: Path, timings: Timings):
+        self.checkpoints, self.timings = checkpoints, timings
+        start = time.perf_counter()
+        self.previous = _previous(runs_path, summaries_path)
+        self.kept = batchfile.load_checkpoints(checkpoints)
+        timings.io += time.perf_counter() - start
+        self.runs: dict[str, xr.Dataset] = {}
+        self.summaries: dict[str, xr.Dataset] = {}
+        self.index: dict[str, dict] = {}
+
+    def get(self, name: str, run_key: str, summary_key: str, make_run: Callable[[], xr.Dataset],
+            summarise: Callable[[xr.Dataset], xr.Dataset], index: Mapping[str, object]) -> xr.Dataset:
+        """The run ``name`` (reused by key, else made) with its summary; the run."""
+        t = self.timings
+        run, summary = self._reused(run_key, summary_key)
+        if run is None:
+            start = time.perf_counter()
+            run = make_run()
+            t.simulate += time.perf_counter() - start
+            t.kernel += float(run.attrs.get("wall_clock_s", 0.0))
+            t.simulated += 1
+            print(f"{name}: simulated", file=sys.stderr)
+        else:
+            t.reused += 1
+            print(f"{name}: reused", file=sys.stderr)
+        if summary is None:
+            start = time.perf_counter()
+            summary = summarise(run)
+            t.analysis += time.perf_counter() - start
+            start = time.perf_counter()
+            batchfile.save_checkpoint(self.checkpoints, run_key, {"run": run, "summary": summary,
+                                                                  "key": _key_dataset(summary_key)})
+            t.io += time.perf_counter() - start
+        self.runs[name], self.summaries[name] = run, summary
+        self.index[name] = {**index, "run_key": run_key, "summary_key": summary_key}
+        t.names.append(name)
+        return run
+
+    def _reused(self, run_key: str, summary_key: str):
+        kept = self.kept.get(run_key)
+        if kept is not None:
+            same = str(kept["key"].attrs.get("summary_key")) == summary_key
+            return kept["run"], kept["summary"] if same else None
+        if run_key in self.previous:
+            start = time.perf_counter()
+            run, summary = self.previous[run_key](summary_key)
+            self.timings.io += time.perf_counter() - start
+            return run, summary
+        return None, None
+
+    def write(self, runs_path: Path, summaries_path: Path, title: str) -> None:
+        """Both batch files, atomically; then the checkpoints go."""
+        start = time.perf_counter()
+        write_netcdf(batchfile.pack(self.runs, self.index, f"granpipe runs: {title}"), runs_path)
+        write_netcdf(batchfile.pack(self.summaries, self.index, f"granpipe summaries: {title}"), summaries_path)
+        batchfile.remove_checkpoints(self.checkpoints)
+        self.timings.io += time.perf_counter() - start
+
+
+def _key_dataset(summary_key: str) -> xr.Dataset:
+    return xr.Dataset(attrs={"summary_key": summary_key})
+
+
+def _previous(runs_path: Path, summaries_path: Path) -> dict[str, Callable]:
+    """{run key: (summary key -> (run, summary or None))} from a batch's previous files;
+    a damaged or missing file offers nothing (its runs are made again)."""
     try:
-        open_dataset(path)
-    except (CorruptDatasetError, OSError):
-        return False
-    return True
+        runs = batchfile.load_batch(runs_path)
+    except FileNotFoundError:
+        return {}
+    except (CorruptDatasetError, OSError) as err:
+        print(f"granpipe: {err}; its runs are made again", file=sys.stderr)
+        return {}
+    try:
+        summaries = batchfile.load_batch(summaries_path)
+        summary_keys = dict(zip(batchfile.run_names(summaries), (str(k) for k in summaries["summary_key"].values)))
+    except (CorruptDatasetError, OSError, KeyError):
+        summaries, summary_keys = None, {}
+    names = batchfile.run_names(runs)
+    out = {}
+    for name, key in zip(names, (str(k) for k in runs["run_key"].values)):
+        def reuse(summary_key, name=name):
+            summary = batchfile.unpack(summaries, name) if summary_keys.get(name) == summary_key else None
+            return batchfile.unpack(runs, name), summary
+        out[key] = reuse
+    return out
 
 
-def stored_run(store_root: str | Path, recipe: dict, path: Path, scene: Scene,
-               attrs: Mapping[str, object], continue_from=None) -> str:
-    """Place the run of ``recipe`` at ``path``, simulating it if the store lacks it; its key."""
-    from granpipe.simulate import simulate
-
-    def make(entry: Path) -> None:
-        ds = simulate(scene, progress=False) if continue_from is None else simulate(
-            scene, progress=False, continue_from=continue_from)
-        ds.attrs.update(attrs)
-        write_netcdf(ds, entry)
-
-    made = store.fetch_or_make(store_root, "runs", recipe, path, make, readable)
-    print(f"{path.name}: {'simulated' if made else 'from the store'}", file=sys.stderr)
-    return store.recipe_key(recipe)
-
-
-def stored_summary(store_root: str | Path, run_key: str, run_path: Path, path: Path,
-                   analysis: Mapping[str, object], code: str) -> None:
-    """Place the summary of the run at ``run_path`` (key ``run_key``), computing it if needed."""
+def _summariser(analysis: Mapping[str, object]) -> Callable[[xr.Dataset], xr.Dataset]:
     from granpipe.analysis import summarize_run
 
-    recipe = {"kind": "summary", "run": run_key, "code": code, **dict(analysis)}
-
-    def make(entry: Path) -> None:
-        write_netcdf(summarize_run(open_dataset(run_path), **analysis), entry)
-
-    store.fetch_or_make(store_root, "summaries", recipe, path, make, readable)
+    return lambda run: summarize_run(run, **analysis)
 
 
-def replica_batch(runs: Mapping[str, Mapping], runs_dir: str | Path, summaries_dir: str | Path,
+def _simulator(scene: Scene, attrs: Mapping[str, object], continue_from=None) -> Callable[[], xr.Dataset]:
+    def make() -> xr.Dataset:
+        from granpipe.simulate import simulate
+
+        ds = simulate(scene, progress=False, continue_from=continue_from)
+        ds.attrs.update(attrs)
+        return ds
+    return make
+
+
+def _number(value) -> float:
+    return float("nan") if value is None else float(value)
+
+
+def summary_key(run_key: str, analysis: Mapping[str, object], code: str) -> str:
+    return recipe_key({"kind": "summary", "run": run_key, "code": code, **dict(analysis)})
+
+
+def replica_batch(runs: Mapping[str, Mapping], runs_path: str | Path, summaries_path: str | Path,
                   replicas: Mapping[str, object], analysis: Mapping[str, object],
-                  sources: Mapping[str, str], store_root: str | Path) -> None:
-    """Simulate and summarise every run of a batch.
+                  sources: Mapping[str, str], checkpoints: str | Path) -> Timings:
+    """Simulate and summarise every run of a batch; its timings.
 
-    ``runs``: {file name: {"scene": scene dict, "replica": r}}; ``replicas``:
+    ``runs``: {run name: {"scene": scene dict, "replica": r}}; ``replicas``:
     the config's seed and velocity_scale; ``analysis``: summarize_run's
-    windows; ``sources``: the code digests of the simulation and the analysis.
+    windows; ``sources``: the code digests of the simulation and the analysis;
+    ``checkpoints``: the folder that keeps finished runs until the files are written.
     """
-    runs_dir, summaries_dir = Path(runs_dir), Path(summaries_dir)
-    runs_dir.mkdir(parents=True, exist_ok=True)
-    summaries_dir.mkdir(parents=True, exist_ok=True)
+    runs_path, summaries_path = Path(runs_path), Path(summaries_path)
+    timings = Timings()
+    results = Results(runs_path, summaries_path, Path(checkpoints), timings)
     seed, scale = int(replicas["seed"]), float(replicas["velocity_scale"])
+    summarise = _summariser(analysis)
     for name, spec in runs.items():
-        start = time.perf_counter()
         replica = int(spec["replica"])
         scene = replica_scene(Scene.from_dict(spec["scene"]), seed, replica, scale)
         attrs = {"start_origin": "replica", **replica_attrs(seed, replica, scale)}
-        recipe = {"kind": "run", "scene": scene.to_dict(), "attrs": attrs, "code": sources["simulation"]}
-        key = stored_run(store_root, recipe, runs_dir / name, scene, attrs)
-        stored_summary(store_root, key, runs_dir / name, summaries_dir / name, analysis, sources["analysis"])
-        print(f"{name}: {time.perf_counter() - start:.2f} s", file=sys.stderr)
+        key = recipe_key({"kind": "run", "scene": scene.to_dict(), "attrs": attrs, "code": sources["simulation"]})
+        point = {"Gamma": _number(scene.drive.Gamma), "phi": _number(scene.tube.phi), "N": scene.grains.N,
+                 "f": scene.drive.frequency_Hz, "replica": replica}
+        results.get(name, key, summary_key(key, analysis, sources["analysis"]), _simulator(scene, attrs),
+                    summarise, point)
+    results.write(runs_path, summaries_path, runs_path.stem)
+    print(f"{timings.simulated} simulated, {timings.reused} reused; kernel {timings.kernel:.2f} s, "
+          f"analysis {timings.analysis:.2f} s, I/O {timings.io:.2f} s", file=sys.stderr)
+    return timings
 
 
 def step_scene(point_scene: Scene, continuation: Mapping[str, object]) -> Scene:
@@ -104,32 +212,33 @@ def seeds_of(step: Mapping[str, object], min_state_periods: int) -> dict[str, di
     from granpipe.analysis.states import run_outcome
 
     chosen: dict[str, dict] = {}
-    for seed in step["seeds"]:
-        outcome = run_outcome(open_dataset(seed["summary"]), min_state_periods)
+    summaries = batchfile.open_runs([seed["summary"] for seed in step["seeds"]])
+    for seed, summary in zip(step["seeds"], summaries):
+        outcome = run_outcome(summary, min_state_periods)
         if outcome.resolved and outcome.label not in chosen:
             chosen[outcome.label] = seed
     return chosen
 
 
 def continuation_sweep(steps: list[Mapping], direction: str, continuation: Mapping[str, object],
-                       folder: str | Path, min_state_periods: int, sources: Mapping[str, str],
-                       store_root: str | Path) -> None:
+                       runs_path: str | Path, summaries_path: str | Path, min_state_periods: int,
+                       sources: Mapping[str, str], checkpoints: str | Path) -> Timings:
     """One continuation sweep (granpipe.workflow.plan.Sweep), in one job.
 
     ``steps`` in sweep order, each {"Gamma", "scene", "seeds"}: the branch
     starts from the paper's start at the first step and continues every later
-    step from the previous step's final state at the new Gamma; each state
-    that the seeds (replica runs and summaries of the previous Gamma) ended in
-    is continued at the new Gamma as well. Runs and summaries go to
-    ``folder``/runs and ``folder``/summaries, G<Gamma>_branch.nc and
-    G<Gamma>_seed<k>.nc.
+    step from the previous step's final state (in memory) at the new Gamma;
+    each state that the seeds (replica runs and summaries of the previous
+    Gamma, ``file::name``) ended in is continued at the new Gamma as well.
+    Runs are named G<Gamma>_branch and G<Gamma>_seed<k> in both files.
     """
     from granpipe.simulate import final_state_digest
 
-    runs_dir, summaries_dir = Path(folder) / "runs", Path(folder) / "summaries"
-    runs_dir.mkdir(parents=True, exist_ok=True)
-    summaries_dir.mkdir(parents=True, exist_ok=True)
+    runs_path, summaries_path = Path(runs_path), Path(summaries_path)
+    timings = Timings()
+    results = Results(runs_path, summaries_path, Path(checkpoints), timings)
     analysis = step_analysis(continuation)
+    summarise = _summariser(analysis)
     parent = None
     previous_gamma = None
     for index, step in enumerate(steps):
@@ -138,20 +247,22 @@ def continuation_sweep(steps: list[Mapping], direction: str, continuation: Mappi
         origin = "the paper's start" if parent is None else final_state_digest(parent)
         attrs = {"start_origin": "continuation", "direction": direction, "continuation_step": index,
                  "continued_from": origin}
-        name = f"G{step['Gamma']:g}_branch.nc"
-        recipe = {"kind": "continuation", "scene": scene.to_dict(), "attrs": attrs, "code": sources["simulation"]}
-        key = stored_run(store_root, recipe, runs_dir / name, scene, attrs, continue_from=parent)
-        stored_summary(store_root, key, runs_dir / name, summaries_dir / name, analysis, sources["analysis"])
+        key = recipe_key({"kind": "continuation", "scene": scene.to_dict(), "attrs": attrs,
+                          "code": sources["simulation"]})
+        where = {"Gamma": float(step["Gamma"]), "step": index, "seed": -1}
+        branch = results.get(f"G{step['Gamma']:g}_branch", key, summary_key(key, analysis, sources["analysis"]),
+                             _simulator(scene, attrs, parent), summarise, where)
         for k, (label, seed) in enumerate(seeds_of(step, min_state_periods).items()):
             seed_run = open_dataset(seed["run"])
             attrs = {"start_origin": "seed", "direction": direction, "seed_state": label,
                      "seed_Gamma": previous_gamma, "seed_replica": int(seed_run.attrs.get("replica", 0)),
                      "continued_from": final_state_digest(seed_run)}
-            seed_name = f"G{step['Gamma']:g}_seed{k}.nc"
-            recipe = {"kind": "seed", "scene": scene.to_dict(), "attrs": attrs, "code": sources["simulation"]}
-            key = stored_run(store_root, recipe, runs_dir / seed_name, scene, attrs, continue_from=seed_run)
-            stored_summary(store_root, key, runs_dir / seed_name, summaries_dir / seed_name, analysis,
-                           sources["analysis"])
-        parent = open_dataset(runs_dir / name)
+            key = recipe_key({"kind": "seed", "scene": scene.to_dict(), "attrs": attrs,
+                              "code": sources["simulation"]})
+            results.get(f"G{step['Gamma']:g}_seed{k}", key, summary_key(key, analysis, sources["analysis"]),
+                        _simulator(scene, attrs, seed_run), summarise, {**where, "seed": k})
+        parent = branch
         previous_gamma = float(step["Gamma"])
         print(f"step {index}, Gamma = {step['Gamma']:g}: {time.perf_counter() - start:.2f} s", file=sys.stderr)
+    results.write(runs_path, summaries_path, f"{direction} sweep")
+    return timings

@@ -133,11 +133,15 @@ def _load_parent(path_text: str):
     from granpipe.datasets import CorruptDatasetError, open_dataset
 
     try:
-        return open_dataset(path_text)
+        parent = open_dataset(path_text)
     except FileNotFoundError:
         raise UsageError(f"--continue-from {path_text!r}: no such file") from None
-    except CorruptDatasetError as err:
+    except (CorruptDatasetError, KeyError) as err:
         raise UsageError(f"--continue-from: {err}") from None
+    if "run" in parent.dims:
+        raise UsageError(f"--continue-from {path_text!r}: a study's batch of {parent.sizes['run']} runs; "
+                         f"name one as FILE::NAME, e.g. {path_text}::{parent['run'].values[0]}")
+    return parent
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
@@ -215,12 +219,45 @@ def _refuse(message: str) -> int:
     return 2
 
 
+def _selected_run(args: argparse.Namespace):
+    """The run of ``args.run``: the file itself, or in a study's batch file
+    (granpipe.batchfile) the run that --run, or --gamma and --replica, select."""
+    from granpipe import batchfile
+    from granpipe.datasets import open_dataset
+
+    where = {name: value for name, value in (("Gamma", args.gamma), ("replica", args.replica))
+             if value is not None}
+    path, name = batchfile.split_reference(args.run)
+    ds = open_dataset(path)
+    if batchfile.RUN_DIM not in ds.dims:
+        if where or args.select or name:
+            raise UsageError(f"--gamma, --replica and --run select a run of a study's batch file; "
+                             f"{path} holds one run")
+        return ds
+    name = args.select or name
+    names = batchfile.run_names(ds)
+    try:
+        if name is None:
+            name = batchfile.select(ds, **where) if where or len(names) > 1 else names[0]
+        return batchfile.unpack(ds, name)
+    except KeyError as err:
+        raise UsageError(f"{path}: {err.args[0]}; choose with --run NAME ({', '.join(names[:8])}"
+                         f"{', ...' if len(names) > 8 else ''}) or --gamma and --replica") from None
+
+
+def _selection_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--run", dest="select", metavar="NAME",
+                   help="in a study's batch file (results/runs/...), the run NAME (e.g. G20_r3)")
+    p.add_argument("--gamma", type=_scalar, help="in a study's batch file, the run at this Gamma")
+    p.add_argument("--replica", type=_scalar, help="in a study's batch file, this replica (0: the paper's start)")
+
+
 def _cmd_summarize(args: argparse.Namespace) -> int:
     from granpipe import run_states
-    from granpipe.datasets import CorruptDatasetError, open_dataset
+    from granpipe.datasets import CorruptDatasetError
 
     try:
-        ds = open_dataset(args.run)
+        ds = _selected_run(args)
         summary = run_states.summarize(ds, _period_pair(args.window), _period_pair(args.energy_window),
                                        names=("--window", "--energy-window"))
     except CorruptDatasetError as err:
@@ -241,11 +278,11 @@ def _cmd_animate(args: argparse.Namespace) -> int:
     import time
 
     from granpipe.animation import AnimationError, animate
-    from granpipe.datasets import CorruptDatasetError, open_dataset
+    from granpipe.datasets import CorruptDatasetError
 
     start = time.perf_counter()
     try:
-        ds = open_dataset(args.run)
+        ds = _selected_run(args)
         path = animate(ds, args.output, window=_period_pair(args.window), speed=args.speed, fps=args.fps,
                        size=_pixels(args.size), progress=args.progress)
     except CorruptDatasetError as err:
@@ -283,7 +320,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim = sub.add_parser("simulate", help="simulate one scene and write a netCDF file")
     sim.add_argument("--scene", help="scene YAML file (command-line options override it)")
     sim.add_argument("--continue-from", metavar="RUN.nc",
-                     help="continue this run from its final state; the scene is its own (with no transient and "
+                     help="continue this run (a run file, or FILE::NAME for a run of a study's batch file, "
+                          "e.g. results/runs/f50_N5_phi0.5/b002.nc::G20_r3) from its final state; the scene is its own (with no transient and "
                           "no trajectory unless given), the options override what a continued run may change "
                           "(the drive's Gamma, --periods, --transient, --trajectory, --contact-steps, --eta-sep); "
                           "periods count from the continued run's start")
@@ -314,7 +352,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     summ = sub.add_parser("summarize", help="print a run's states: periods, n, mode, E_t / E_1, impact "
                                             "phases and switches")
-    summ.add_argument("run", help="run netCDF file (from granpipe simulate)")
+    summ.add_argument("run", help="run netCDF file (from granpipe simulate), or a study's batch file "
+                                  "with a selection (--run, --gamma, --replica)")
+    _selection_options(summ)
     summ.add_argument("--window", metavar="START:END",
                       help="analysis window [START, END) periods (default: the run's second half, from "
                            "the first period with recorded impacts)")
@@ -324,7 +364,9 @@ def build_parser() -> argparse.ArgumentParser:
     summ.set_defaults(func=_cmd_summarize)
 
     ani = sub.add_parser("animate", help="render a run's trajectory window as MP4 or GIF")
-    ani.add_argument("run", help="run netCDF file with a trajectory window (granpipe simulate --trajectory)")
+    ani.add_argument("run", help="run netCDF file with a trajectory window (granpipe simulate --trajectory), "
+                                 "or a study's batch file with a selection (--run, --gamma, --replica)")
+    _selection_options(ani)
     ani.add_argument("-o", "--output", required=True, help="output .mp4 (ffmpeg) or .gif (Pillow)")
     ani.add_argument("--window", metavar="FIRST:LAST",
                      help="periods to show, inside a recorded trajectory window (default: the last one)")

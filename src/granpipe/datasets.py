@@ -15,7 +15,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import shutil
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -260,7 +259,11 @@ def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
 
 
 class CorruptDatasetError(OSError):
-    """A file under results/ is truncated, damaged or not a granpipe netCDF."""
+    """A file under results/ is truncated, damaged or not a granpipe netCDF (``path``)."""
+
+    def __init__(self, message: str, path: str | Path | None = None):
+        super().__init__(message)
+        self.path = None if path is None else Path(path)
 
 
 def open_dataset(path: str | Path) -> xr.Dataset:
@@ -269,50 +272,61 @@ def open_dataset(path: str | Path) -> xr.Dataset:
     Loading reads every chunk, so the HDF5 library checks every chunk's
     checksum (a header-only open checks none); the digest of attributes and
     scalars is checked after. Files written before the checksums have none,
-    and are read as before."""
-    path = Path(path)
+    and are read as before. ``file.nc::name`` is the run ``name`` of a batch
+    file (granpipe.batchfile), the file read once however many of its runs
+    are asked for."""
+    from granpipe import batchfile
+
+    path, name = batchfile.split_reference(path)
+    if name is not None:
+        return batchfile.open_run(path, name)
     try:
         with xr.open_dataset(path, engine="netcdf4") as ds:
             ds = ds.load()
     except FileNotFoundError:
         raise
     except Exception as err:  # netCDF4 raises OSError, RuntimeError or ValueError on damage
-        raise CorruptDatasetError(f"{path}: not a readable netCDF file ({err})") from None
+        raise CorruptDatasetError(f"{path}: not a readable netCDF file ({err})", path) from None
     if "granpipe_version" not in ds.attrs:
-        raise CorruptDatasetError(f"{path}: not written by granpipe (no granpipe_version attribute)")
+        raise CorruptDatasetError(f"{path}: not written by granpipe (no granpipe_version attribute)", path)
     recorded = ds.attrs.get(DIGEST_ATTRIBUTE)
     if recorded is not None and recorded != content_digest(ds):
         raise CorruptDatasetError(f"{path}: damaged: its attributes or scalar variables do not match "
-                                  f"their checksum ({DIGEST_ATTRIBUTE})")
+                                  f"their checksum ({DIGEST_ATTRIBUTE})", path)
     return ds
 
 
 def job_output_of(path: str | Path) -> Path:
-    """What the workflow job that made ``path`` declared as its output: the
-    batch folder results/<stage>/<scan>/<bin>/ for a point file of a batched
-    stage (:data:`granpipe.workflow.plan.STAGES`), else the file itself."""
-    from granpipe.workflow.plan import STAGES
+    """The file that the workflow job that made ``path`` (a file, or a run in
+    a batch file, ``file::name``) declared as its output."""
+    from granpipe.batchfile import split_reference
 
-    path = Path(path)
-    parts = path.parts
-    if len(parts) >= 5 and parts[-5] == "results" and parts[-4] in STAGES:
-        return path.parent
-    return path
+    return split_reference(path)[0]
 
 
 def open_rule_input(path: str | Path) -> xr.Dataset:
     """:func:`open_dataset` for a workflow rule's input, itself another job's
-    output: a damaged file is removed with its job's output (so that the next
-    ``snakemake`` run rebuilds it) and the error names both."""
+    output: a damaged file is removed (so that the next ``snakemake`` run
+    rebuilds it) and the error names it."""
+    return open_rule_inputs([path])[0]
+
+
+def open_rule_inputs(paths, variables=None) -> list[xr.Dataset]:
+    """:func:`open_rule_input` of many paths or runs (``file::name``), each
+    file read once; ``variables``: of each run only those."""
+    from granpipe import batchfile
+
+    paths = list(paths)
     try:
-        return open_dataset(path)
+        if all(batchfile.split_reference(p)[1] is not None for p in paths):
+            return batchfile.open_runs(paths, variables)
+        return [open_dataset(p) for p in paths]
     except CorruptDatasetError as err:
-        output = job_output_of(path)
-        if output.is_dir():
-            shutil.rmtree(output, ignore_errors=True)
-        else:
-            output.unlink(missing_ok=True)
-        raise CorruptDatasetError(f"{err}; removed {output}: the next snakemake run rebuilds it") from None
+        if err.path is None:
+            raise
+        damaged = err.path
+        damaged.unlink(missing_ok=True)
+        raise CorruptDatasetError(f"{err}; removed {damaged}: the next snakemake run rebuilds it", damaged) from None
 
 
 # --- analysis (granpipe.analysis) ---------------------------------------------

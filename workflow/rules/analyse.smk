@@ -48,7 +48,9 @@ rule aggregate_states:
         summaries=lambda wildcards: PLAN.study_replica_files(
             "summaries", wildcards.study
         ),
-        sweeps=lambda wildcards: [s.folder for s in PLAN.study_sweeps(wildcards.study)],
+        sweeps=lambda wildcards: [
+            s.file("summaries") for s in PLAN.study_sweeps(wildcards.study)
+        ],
         min_state_periods=config["states"]["min_state_periods"],
         sources=SOURCES["analysis"],
     script:

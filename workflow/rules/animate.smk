@@ -25,8 +25,8 @@ CLIP_OPTIONS = {name: config["animations"][name] for name in ("speed", "fps", "s
 rule animate_state:
     input:
         checked(
-            lambda wildcards: PLAN.batch_folders("runs", [STATE_CLIPS[wildcards.clip]])
-            + PLAN.batch_folders("summaries", [STATE_CLIPS[wildcards.clip]])
+            lambda wildcards: PLAN.batch_files("runs", [STATE_CLIPS[wildcards.clip]])
+            + PLAN.batch_files("summaries", [STATE_CLIPS[wildcards.clip]])
         ),
     output:
         gif=f"{ANIMATIONS}/{{clip}}.gif",

@@ -14,6 +14,7 @@ from granpipe.workflow import (
     SWEEP_STUDIES,
     ConfigError,
     Plan,
+    checkpoint_folder,
     damaged_files,
     figure_hash,
     stage_hashes,
@@ -37,9 +38,6 @@ except ConfigError as err:
     sys.exit(f"Error in the workflow config: {err}")
 
 SOURCES = stage_hashes()
-
-# Every run and summary by recipe (granpipe.store): shared by all jobs.
-STORE = "results/store"
 
 
 def rule_resources(name):
@@ -70,13 +68,13 @@ def sweep_inputs(wildcards):
     if not PLAN.continuations[study]["seeds"]:
         return []
     points = PLAN.sweeps[(study, wildcards.scan, wildcards.direction)].points
-    return PLAN.batch_folders("runs", points) + PLAN.batch_folders("summaries", points)
+    return PLAN.batch_files("runs", points) + PLAN.batch_files("summaries", points)
 
 
 def state_inputs(study):
-    """What a study's state table reads: its batches' summaries and its sweeps."""
+    """What a study's state table reads: its batches' summaries and its sweeps'."""
     return PLAN.study_batches("summaries", study) + [
-        s.folder for s in PLAN.study_sweeps(study)
+        s.file("summaries") for s in PLAN.study_sweeps(study)
     ]
 
 

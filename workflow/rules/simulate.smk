@@ -1,15 +1,18 @@
 # Stage 1: simulate each batch of runs and summarise each run (steady state,
-# modes, phases, energies) in the same job: one netCDF per run in each folder.
-# Every result goes through the store (granpipe.store), so a batch rerun for
-# one changed run recomputes only that run.
+# modes, phases, energies) in the same job, from the runs in memory: one file
+# of runs and one of summaries per batch (granpipe.batchfile). The outputs are
+# update() files: a job finds its batch's previous runs there (and a killed
+# job's in its checkpoint folder) and simulates only the runs it lacks.
 
 
 rule simulate:
     input:
-        checked_outputs("results/runs/{scan}/{bin}", "results/summaries/{scan}/{bin}"),
+        checked_outputs(
+            "results/runs/{scan}/{bin}.nc", "results/summaries/{scan}/{bin}.nc"
+        ),
     output:
-        runs=directory("results/runs/{scan}/{bin}"),
-        summaries=directory("results/summaries/{scan}/{bin}"),
+        runs=update("results/runs/{scan}/{bin}.nc"),
+        summaries=update("results/summaries/{scan}/{bin}.nc"),
     log:
         "results/logs/simulate/{scan}/{bin}.log",
     benchmark:
@@ -28,7 +31,9 @@ rule simulate:
         replicas=config["replicas"],
         analysis=config["analysis"],
         sources=SOURCES,
-        store=STORE,
+        checkpoints=lambda wildcards: checkpoint_folder(
+            f"results/runs/{wildcards.scan}/{wildcards.bin}.nc"
+        ),
     script:
         "../scripts/simulate.py"
 
@@ -39,9 +44,13 @@ rule simulate:
 rule continuation:
     input:
         checked(lambda wildcards: sweep_inputs(wildcards)),
-        checked_outputs("results/continuation/{study}/{scan}/{direction}"),
+        checked_outputs(
+            "results/continuation/{study}/{scan}/{direction}/runs.nc",
+            "results/continuation/{study}/{scan}/{direction}/summaries.nc",
+        ),
     output:
-        directory("results/continuation/{study}/{scan}/{direction}"),
+        runs=update("results/continuation/{study}/{scan}/{direction}/runs.nc"),
+        summaries=update("results/continuation/{study}/{scan}/{direction}/summaries.nc"),
     log:
         "results/logs/continuation/{study}/{scan}/{direction}.log",
     benchmark:
@@ -63,6 +72,8 @@ rule continuation:
         continuation=lambda wildcards: PLAN.continuations[wildcards.study],
         min_state_periods=config["states"]["min_state_periods"],
         sources=SOURCES,
-        store=STORE,
+        checkpoints=lambda wildcards: checkpoint_folder(
+            f"results/continuation/{wildcards.study}/{wildcards.scan}/{wildcards.direction}"
+        ),
     script:
         "../scripts/continuation.py"

@@ -1,15 +1,13 @@
 """Tabulate the states that a study's replicas and continuation sweeps end in."""
 
-from pathlib import Path
-
-from granpipe.analysis.states import aggregate_states
-from granpipe.datasets import open_rule_input, write_netcdf
+from granpipe.analysis.states import STATE_VARIABLES, aggregate_states
+from granpipe.batchfile import load_batch, unpack_all
+from granpipe.datasets import open_rule_inputs, write_netcdf
 from granpipe.joblog import log_to
 
 log_to(snakemake.log[0])
 
-paths = list(snakemake.params.summaries)
-for folder in snakemake.params.sweeps:
-    paths += sorted(str(p) for p in (Path(folder) / "summaries").glob("*.nc"))
-states = aggregate_states([open_rule_input(p) for p in paths], snakemake.params.min_state_periods)
-write_netcdf(states, snakemake.output[0])
+summaries = open_rule_inputs(snakemake.params.summaries, STATE_VARIABLES)
+for path in snakemake.params.sweeps:
+    summaries += list(unpack_all(load_batch(path), STATE_VARIABLES).values())
+write_netcdf(aggregate_states(summaries, snakemake.params.min_state_periods), snakemake.output[0])

@@ -7,4 +7,4 @@ log_to(snakemake.log[0])
 
 replica_batch(snakemake.params.runs, snakemake.output.runs, snakemake.output.summaries,
               snakemake.params.replicas, snakemake.params.analysis, snakemake.params.sources,
-              snakemake.params.store)
+              snakemake.params.checkpoints)

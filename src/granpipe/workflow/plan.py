@@ -16,22 +16,24 @@ scan and direction (:class:`Sweep`): each step continues from the previous
 one's final state, and with ``seeds`` every state that the replicas found at
 the previous Gamma is continued as well.
 
-Files, relative to the project (the workflow's output layout, README):
+Files, relative to the project (the workflow's output layout, README): a
+batch is one dataset along ``run`` (granpipe.batchfile), a run inside it is
+referred to as ``file::name`` (:func:`run_name`, e.g. ``G20_r3``).
 
-=================================================  ===========================
-results/runs/<scan>/<bin>/G<Gamma>_r<r>.nc         one simulation (scan
-                                                   f50_N5_phi0.5, bin b004,
-                                                   replica r)
-results/summaries/<scan>/<bin>/G<Gamma>_r<r>.nc    its summary
-results/continuation/<study>/<scan>/<direction>/   a sweep's runs/ and
-                                                   summaries/
-results/sweeps/<study>.nc                          replica 0 of a study's
-                                                   points on the grid
-results/sweeps/<study>_states.nc                   the states of a study's
-                                                   replicas and sweeps
-results/store/                                     every result by recipe
-results/figures/<figure>.pdf, .png                 the figures
-=================================================  ===========================
+===================================================  =========================
+results/runs/<scan>/<bin>.nc                         a batch's runs (scan
+                                                     f50_N5_phi0.5, bin b004)
+results/summaries/<scan>/<bin>.nc                    their summaries
+results/continuation/<study>/<scan>/<direction>/     a sweep's runs.nc and
+                                                     summaries.nc
+results/checkpoints/...                              a running job's finished
+                                                     runs (removed at its end)
+results/sweeps/<study>.nc                            replica 0 of a study's
+                                                     points on the grid
+results/sweeps/<study>_states.nc                     the states of a study's
+                                                     replicas and sweeps
+results/figures/<figure>.pdf, .png                   the figures
+===================================================  =========================
 """
 
 from __future__ import annotations
@@ -52,7 +54,9 @@ STATES_STUDIES = ("coexistence", "fig6_phase_diagram_phi", "fig7_phase_diagram_N
 FIGURES = ("fig2_positions", "fig3_phase", "fig4_collisions", "fig5_energy",
            "fig6_phase_diagram_phi", "fig7_phase_diagram_N", "fig8_accuracy_cost", "fig9_hysteresis")
 STAGES = ("runs", "summaries")
-"""The per-batch stages: one folder per batch, one file per run."""
+"""The per-batch stages: one file per batch, its runs along ``run``."""
+REFERENCE_SEPARATOR = "::"
+"""``file::name``: a run inside a batch file (granpipe.batchfile)."""
 DIRECTIONS = ("up", "down")
 
 
@@ -152,8 +156,17 @@ def bin_id(point: Point, bin_width: float) -> str:
 
 
 def run_name(point: Point, replica: int) -> str:
-    """A run's file name inside its batch folder."""
-    return f"G{point.Gamma:g}_r{replica}.nc"
+    """A run's name inside its batch file."""
+    return f"G{point.Gamma:g}_r{replica}"
+
+
+def batch_file(stage: str, scan: str, bin: str) -> str:
+    return f"results/{stage}/{scan}/{bin}.nc"
+
+
+def checkpoint_folder(output: str) -> str:
+    """Where the job making ``output`` (a results/ file) keeps its finished runs."""
+    return "results/checkpoints/" + output.removeprefix("results/").removesuffix(".nc")
 
 
 @dataclass(frozen=True)
@@ -165,9 +178,9 @@ class Sweep:
     direction: str
     points: tuple[Point, ...]        # in sweep order
 
-    @property
-    def folder(self) -> str:
-        return f"results/continuation/{self.study}/{self.scan}/{self.direction}"
+    def file(self, stage: str) -> str:
+        """The sweep's runs or summaries (``stage``), one dataset along ``run``."""
+        return f"results/continuation/{self.study}/{self.scan}/{self.direction}/{stage}.nc"
 
 
 @dataclass(frozen=True)
@@ -216,20 +229,20 @@ class Plan:
         return out
 
     def batch_runs(self, scan: str, bin: str) -> dict[str, dict]:
-        """{file name in the batch folder: {"scene", "replica"}}; a changed run reruns the batch."""
+        """{run name in the batch: {"scene", "replica"}}; a changed run reruns the batch."""
         return {run_name(p, r): {"scene": self.scenes[p], "replica": r}
                 for p in self.batches[(scan, bin)] for r in range(self.replicas[p])}
 
     def run_file(self, stage: str, point: Point, replica: int = 0) -> str:
-        scan, bin = self.batch_of(point)
-        return f"results/{stage}/{scan}/{bin}/{run_name(point, replica)}"
+        """The run (or summary) of a point's replica: ``batch file::name``."""
+        return batch_file(stage, *self.batch_of(point)) + REFERENCE_SEPARATOR + run_name(point, replica)
 
     def study_batches(self, stage: str, study: str) -> list[str]:
-        """The batch folders of a stage (runs, summaries) that hold a study's points."""
-        return self.batch_folders(stage, self.study_points[study])
+        """The batch files of a stage (runs, summaries) that hold a study's points."""
+        return self.batch_files(stage, self.study_points[study])
 
-    def batch_folders(self, stage: str, points) -> list[str]:
-        return [f"results/{stage}/{scan}/{bin}" for scan, bin in sorted({self.batch_of(p) for p in points})]
+    def batch_files(self, stage: str, points) -> list[str]:
+        return [batch_file(stage, scan, bin) for scan, bin in sorted({self.batch_of(p) for p in points})]
 
     def study_files(self, stage: str, study: str) -> list[str]:
         """The paper's protocol (replica 0) of each of a study's points."""
@@ -278,6 +291,6 @@ class Plan:
         """Every figure, and every run and summary: they are results too, so a
         missing or damaged one is rebuilt."""
         figures = [f"results/figures/{figure}.{ext}" for figure in FIGURES for ext in ("pdf", "png")]
-        batches = [f"results/{stage}/{scan}/{bin}" for stage in STAGES for scan, bin in sorted(self.batches)]
-        sweeps = [sweep.folder for _, sweep in sorted(self.sweeps.items())]
+        batches = [batch_file(stage, scan, bin) for stage in STAGES for scan, bin in sorted(self.batches)]
+        sweeps = [sweep.file(stage) for _, sweep in sorted(self.sweeps.items()) for stage in STAGES]
         return figures + batches + sweeps

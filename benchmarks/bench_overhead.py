@@ -1,0 +1,73 @@
+"""What a workflow batch costs beyond its kernel (issue 19, item 3).
+
+The case: a replica batch of 64 runs at N = 5, phi = 0.5, f = 50 Hz,
+Gamma = 20, 1000 periods, on the default config's scene and analysis
+windows, run by the simulate job's own code (granpipe.batch.replica_batch)
+into a scratch folder: each run simulated, summarised from memory and kept
+in the job's checkpoint folder, then the batch's two files written once.
+
+Overhead is everything the job spends outside the kernel (the kernel's own
+``wall_clock_s`` per run): building the run's Dataset, the summary, the
+checkpoint and the batch files. Process start-up and compilation are left
+out: one short run first compiles (or loads) the kernels.
+
+    python benchmarks/bench_overhead.py [--replicas 64] [--periods 1000]
+
+Prints kernel, other simulate, analysis and I/O seconds per run, the batch
+files' sizes, and last ``overhead: X%`` (of the kernel time).
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--replicas", type=int, default=64)
+    parser.add_argument("--periods", type=int, default=1000)
+    args = parser.parse_args()
+
+    from granpipe.batch import replica_batch
+    from granpipe.scene import Scene
+    from granpipe.simulate import simulate
+    from granpipe.workflow.plan import Point, point_scene
+
+    config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+    scene = point_scene(config["scene"], Point(20.0, 0.5, 5, 50.0), [{}])
+    transient = config["scene"]["integration"]["transient_periods"] * args.periods // 1000
+    scene["integration"].update(periods=args.periods, transient_periods=transient)
+    scale = args.periods / config["scene"]["integration"]["periods"]
+    analysis = {name: [int(round(p * scale)) for p in config["analysis"][name]]
+                for name in ("window", "energy_window")}
+    simulate(Scene.from_dict(scene).replace(integration={"periods": 2, "transient_periods": 1}),
+             progress=False)  # compile (or load) the kernels before the clock starts
+    runs = {f"G20_r{r}": {"scene": scene, "replica": r} for r in range(args.replicas)}
+    with tempfile.TemporaryDirectory() as scratch:
+        root = Path(scratch)
+        start = time.perf_counter()
+        t = replica_batch(runs, root / "runs.nc", root / "summaries.nc", config["replicas"], analysis,
+                          {"simulation": "bench", "analysis": "bench"}, root / "checkpoints")
+        total = time.perf_counter() - start
+        sizes = {name: (root / f"{name}.nc").stat().st_size / 1e6 for name in ("runs", "summaries")}
+    n = t.simulated
+    other = total - t.kernel - t.analysis - t.io - (t.simulate - t.kernel)
+    print(f"{n} runs, N = 5, phi = 0.5, f = 50 Hz, Gamma = 20, {args.periods} periods")
+    print(f"kernel          {t.kernel / n:.4f} s/run")
+    print(f"simulate, rest  {(t.simulate - t.kernel) / n:.4f} s/run  (the run's Dataset)")
+    print(f"analysis        {t.analysis / n:.4f} s/run  (summarize_run)")
+    print(f"I/O             {t.io / n:.4f} s/run  (checkpoints, batch files)")
+    print(f"other           {other / n:.4f} s/run")
+    print(f"batch files: runs {sizes['runs']:.2f} MB, summaries {sizes['summaries']:.2f} MB")
+    print(f"overhead: {100 * (total - t.kernel) / t.kernel:.1f}%")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,353 @@
+"""A batch of runs (or of their summaries) as one dataset with a ``run`` dimension.
+
+A study's runs are members of an ensemble, so they live in one file per
+batch, not one file per run (STYLE habit 9): per-file costs (an HDF5 header,
+a chunk and a checksum per variable, an open) are paid once per batch.
+
+Layout of a batch dataset (:func:`pack`):
+
+====================  ==============  =========================================
+name                  dims            meaning
+====================  ==============  =========================================
+run                   (run)           the run's name in its batch (G20_r3)
+Gamma, phi, N, f,     (run)           where the run sits in the study (the
+replica, ...                          ``index`` given to :func:`pack`)
+run_meta              (run)           JSON: the run's global attributes (its
+                                      scene among them) and which variables
+                                      it holds
+<variable>            (run, ...)      a variable whose dims have the same
+                                      size and coordinates in every run
+<variable>            (<dim>, ...)    a ragged one (impacts, episodes, a
+                                      continued run's periods): the runs'
+                                      rows one after the other
+<dim>_per_run         (run)           rows of the ragged dim <dim> each run
+                                      holds (CF's contiguous ragged array)
+====================  ==============  =========================================
+
+:func:`unpack` gives back each run as the Dataset it was, values
+bit-for-bit. :func:`open_run` reads a run from a file by reference,
+``path::name``, loading each batch file once (:func:`load_batch`).
+Checkpoints (:func:`save_checkpoint`) keep a job's finished runs while the
+job goes on, in a format that costs milliseconds, so a killed job loses only
+its unfinished runs.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import zipfile
+from collections import OrderedDict
+from pathlib import Path
+from typing import Iterable, Mapping
+
+import numpy as np
+import xarray as xr
+
+from granpipe import __version__
+from granpipe.tempfiles import temporary_path
+
+RUN_DIM = "run"
+REFERENCE_SEPARATOR = "::"
+META = "run_meta"
+RUN_ATTRS = {
+    RUN_DIM: {"units": "1", "long_name": "run name in its batch"},
+    META: {"units": "1", "long_name": "the run's attributes and variables (JSON)"},
+}
+
+
+def _per_run(dim: str) -> str:
+    return f"{dim}_per_run"
+
+
+def _jsonable(value):
+    if isinstance(value, np.ndarray):
+        return [_jsonable(v) for v in value.tolist()]
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    return value
+
+
+def _netcdf_attr(value):
+    """An attribute as netCDF would give it back (bools as 0/1, None as 'none')."""
+    if isinstance(value, bool):
+        return int(value)
+    if value is None:
+        return "none"
+    return _jsonable(value)
+
+
+def _plain_values(values: np.ndarray) -> np.ndarray:
+    """Text as numpy str (netCDF reads it back as objects), everything else as is."""
+    if values.dtype.kind in "OSU":
+        return np.asarray(values, dtype=str)
+    return values
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    return a.shape == b.shape and bool(np.all(_plain_values(a) == _plain_values(b)))
+
+
+def _shared_dims(runs: list[xr.Dataset]) -> set[str]:
+    """Dims of the same size and coordinates in every run: stacked along ``run``."""
+    dims = set().union(*(ds.sizes for ds in runs))
+    shared = set()
+    for dim in dims:
+        if not all(dim in ds.sizes and ds.sizes[dim] == runs[0].sizes[dim] for ds in runs):
+            continue
+        if dim in runs[0].coords and not all(
+                dim in ds.coords and _same(ds[dim].values, runs[0][dim].values) for ds in runs):
+            continue
+        shared.add(dim)
+    return shared
+
+
+def _filler(template: xr.Variable, shape: tuple[int, ...]) -> np.ndarray:
+    kind = template.dtype.kind
+    if kind == "f" or kind == "c":
+        return np.full(shape, np.nan, dtype=template.dtype)
+    if kind in "OSU":
+        return np.full(shape, "", dtype=str)
+    return np.zeros(shape, dtype=template.dtype)
+
+
+def pack(runs: Mapping[str, xr.Dataset], index: Mapping[str, Mapping[str, object]],
+         title: str) -> xr.Dataset:
+    """One dataset of the ``runs`` ({name: Dataset}), with ``index`` ({name:
+    {field: value}}, the same fields for every run) as coordinates along ``run``."""
+    names = list(runs)
+    if not names:
+        raise ValueError("a batch needs at least one run")
+    members = [runs[name] for name in names]
+    shared = _shared_dims(members)
+    templates: dict[str, xr.Variable] = {}
+    for ds in members:
+        for name, var in ds.variables.items():
+            templates.setdefault(name, var)
+    ragged_dims = sorted({d for var in templates.values() for d in var.dims if d not in shared})
+    variables: dict[str, xr.Variable] = {}
+    for name, template in templates.items():
+        if name in shared:
+            variables[name] = xr.Variable((name,), _plain_values(runs[names[0]][name].values),
+                                          attrs=template.attrs)
+            continue
+        ragged = [d for d in template.dims if d not in shared]
+        if len(ragged) > 1:
+            raise ValueError(f"variable {name!r}: more than one dim ({', '.join(ragged)}) differs between runs")
+        parts = []
+        for ds in members:
+            if name in ds.variables:
+                parts.append(_plain_values(ds[name].values))
+            else:
+                shape = tuple(ds.sizes.get(d, 0) for d in template.dims)
+                parts.append(_filler(template, shape))
+        if ragged:
+            axis = template.dims.index(ragged[0])
+            variables[name] = xr.Variable(template.dims, np.concatenate(parts, axis=axis), attrs=template.attrs)
+        else:
+            variables[name] = xr.Variable((RUN_DIM,) + template.dims, np.stack(parts), attrs=template.attrs)
+    for dim in ragged_dims:
+        variables[_per_run(dim)] = xr.Variable(
+            (RUN_DIM,), np.array([ds.sizes.get(dim, 0) for ds in members], dtype=np.int64),
+            attrs={"units": "1", "long_name": f"rows of {dim} each run holds", "sample_dimension": dim})
+    meta = [json.dumps({"attrs": {k: _netcdf_attr(v) for k, v in ds.attrs.items()},
+                        "variables": sorted(ds.data_vars), "coords": sorted(ds.coords)},
+                       sort_keys=True, allow_nan=True) for ds in members]
+    variables[META] = xr.Variable((RUN_DIM,), np.array(meta, dtype=str), attrs=RUN_ATTRS[META])
+    coords = {RUN_DIM: xr.Variable((RUN_DIM,), np.array(names, dtype=str), attrs=RUN_ATTRS[RUN_DIM])}
+    fields = list(index[names[0]])
+    for field in fields:
+        coords[field] = xr.Variable((RUN_DIM,), np.array([index[n][field] for n in names]),
+                                    attrs={"long_name": f"{field} of the run"})
+    coord_names = set(coords) | {n for n in variables if any(n in ds.coords for ds in members)}
+    data = {n: v for n, v in variables.items() if n not in coord_names}
+    coords.update({n: v for n, v in variables.items() if n in coord_names})
+    return xr.Dataset(data, coords=coords, attrs={
+        "Conventions": "CF-1.10", "granpipe_version": __version__, "title": title,
+        "granpipe_batch": "runs in one dataset along 'run' (granpipe.batchfile)",
+        "ragged_dims": " ".join(ragged_dims)})
+
+
+def run_names(batch: xr.Dataset) -> list[str]:
+    return [str(name) for name in batch[RUN_DIM].values]
+
+
+def _offsets(batch: xr.Dataset) -> dict[str, np.ndarray]:
+    dims = str(batch.attrs.get("ragged_dims", "")).split()
+    return {d: np.concatenate([[0], np.cumsum(batch[_per_run(d)].values)]) for d in dims}
+
+
+def unpack(batch: xr.Dataset, name: str, variables: Iterable[str] | None = None) -> xr.Dataset:
+    """The run ``name`` of a packed batch, as it was before :func:`pack`
+    (``variables``: only those, with the coordinates they need)."""
+    names = run_names(batch)
+    if name not in names:
+        raise KeyError(f"no run {name!r} in the batch (it holds {', '.join(names[:5])}"
+                       f"{', ...' if len(names) > 5 else ''})")
+    return _unpack_at(batch, names.index(name), _offsets(batch), variables)
+
+
+def unpack_all(batch: xr.Dataset, variables: Iterable[str] | None = None) -> dict[str, xr.Dataset]:
+    """Every run of a batch, {name: Dataset}, in order."""
+    offsets = _offsets(batch)
+    return {name: _unpack_at(batch, i, offsets, variables) for i, name in enumerate(run_names(batch))}
+
+
+def _unpack_at(batch: xr.Dataset, i: int, offsets: Mapping[str, np.ndarray],
+               wanted: Iterable[str] | None) -> xr.Dataset:
+    meta = json.loads(str(batch[META].values[i]))
+    data_names = meta["variables"] if wanted is None else [n for n in meta["variables"] if n in set(wanted)]
+
+    def piece(name: str) -> xr.Variable:
+        var = batch.variables[name]
+        if var.dims and var.dims[0] == RUN_DIM:
+            return xr.Variable(var.dims[1:], _plain_values(var.values[i]), attrs=var.attrs)
+        ragged = [d for d in var.dims if d in offsets]
+        values = var.values
+        if ragged:
+            axis = var.dims.index(ragged[0])
+            start, end = offsets[ragged[0]][i], offsets[ragged[0]][i + 1]
+            values = values[(slice(None),) * axis + (slice(start, end),)]
+        return xr.Variable(var.dims, _plain_values(values), attrs=var.attrs)
+
+    data = {name: piece(name) for name in data_names}
+    needed = {d for v in data.values() for d in v.dims}
+    coords = {name: piece(name) for name in meta["coords"]
+              if wanted is None or set(batch.variables[name].dims) - {RUN_DIM} <= needed}
+    return xr.Dataset(data, coords=coords, attrs=meta["attrs"])
+
+
+def reference(path: str | Path, name: str) -> str:
+    return f"{path}{REFERENCE_SEPARATOR}{name}"
+
+
+def split_reference(ref: str | Path) -> tuple[Path, str | None]:
+    """(file, run name) of ``file.nc::name``; (file, None) for a plain path."""
+    text = str(ref)
+    if REFERENCE_SEPARATOR in text:
+        path, name = text.rsplit(REFERENCE_SEPARATOR, 1)
+        return Path(path), name
+    return Path(text), None
+
+
+_LOADED: "OrderedDict[tuple, xr.Dataset]" = OrderedDict()
+_LOADED_MAX = 4
+
+
+def load_batch(path: str | Path) -> xr.Dataset:
+    """A batch file, loaded and its checksums verified (granpipe.datasets.open_dataset),
+    once per version of the file: reading many of its runs costs one read."""
+    from granpipe.datasets import open_dataset
+
+    stat = os.stat(path)
+    key = (str(Path(path).resolve()), stat.st_mtime_ns, stat.st_size)
+    if key in _LOADED:
+        _LOADED.move_to_end(key)
+        return _LOADED[key]
+    ds = open_dataset(path)
+    if RUN_DIM not in ds.dims:
+        from granpipe.datasets import CorruptDatasetError
+        raise CorruptDatasetError(f"{path}: not a batch of runs (no '{RUN_DIM}' dimension)", path)
+    _LOADED[key] = ds
+    while len(_LOADED) > _LOADED_MAX:
+        _LOADED.popitem(last=False)
+    return ds
+
+
+def open_run(path: str | Path, name: str, variables: Iterable[str] | None = None) -> xr.Dataset:
+    return unpack(load_batch(path), name, variables)
+
+
+def open_runs(refs: Iterable[str | Path], variables: Iterable[str] | None = None) -> list[xr.Dataset]:
+    """The runs of ``refs`` (``file::name``), in order, each file read once."""
+    refs = [split_reference(ref) for ref in refs]
+    by_file: dict[Path, dict[str, xr.Dataset]] = {}
+    for path, _ in refs:
+        if path not in by_file:
+            by_file[path] = unpack_all(load_batch(path), variables)
+    return [by_file[path][name] for path, name in refs]
+
+
+def select(batch: xr.Dataset, **where: float) -> str:
+    """The name of the one run whose index fields equal ``where`` (e.g. Gamma=20, replica=3)."""
+    mask = np.ones(batch.sizes[RUN_DIM], dtype=bool)
+    for field, value in where.items():
+        if field not in batch.coords or batch[field].dims != (RUN_DIM,):
+            raise KeyError(f"the batch has no field {field!r} (it has "
+                           f"{', '.join(n for n in batch.coords if batch[n].dims == (RUN_DIM,))})")
+        mask &= np.isclose(batch[field].values.astype(float), float(value), rtol=0, atol=1e-9)
+    found = [name for name, hit in zip(run_names(batch), mask) if hit]
+    if len(found) != 1:
+        shown = ", ".join(f"{k} = {v:g}" for k, v in where.items())
+        raise KeyError(f"{len(found)} runs of the batch match {shown}" +
+                       (f": {', '.join(found)}" if found else ""))
+    return found[0]
+
+
+# --- checkpoints: a job's finished runs while the job goes on -------------------
+
+def _dataset_arrays(ds: xr.Dataset, prefix: str) -> tuple[dict[str, np.ndarray], dict]:
+    arrays, meta = {}, {"attrs": {k: _netcdf_attr(v) for k, v in ds.attrs.items()}, "variables": {}}
+    for i, (name, var) in enumerate(ds.variables.items()):
+        arrays[f"{prefix}{i}"] = _plain_values(np.asarray(var.values))
+        meta["variables"][name] = {"array": f"{prefix}{i}", "dims": list(var.dims),
+                                   "attrs": {k: _jsonable(v) for k, v in var.attrs.items()},
+                                   "coord": name in ds.coords}
+    return arrays, meta
+
+
+def _arrays_dataset(arrays, meta: dict) -> xr.Dataset:
+    data, coords = {}, {}
+    for name, spec in meta["variables"].items():
+        var = xr.Variable(tuple(spec["dims"]), arrays[spec["array"]], attrs=spec["attrs"])
+        (coords if spec["coord"] else data)[name] = var
+    return xr.Dataset(data, coords=coords, attrs=meta["attrs"])
+
+
+def save_checkpoint(folder: str | Path, key: str, parts: Mapping[str, xr.Dataset]) -> Path:
+    """Keep ``parts`` ({"run": ds, "summary": ds}) of the run ``key`` in ``folder``,
+    atomically (an uncompressed .npz: zip's CRC-32 checks it when read)."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    arrays, meta = {}, {}
+    for j, (part, ds) in enumerate(parts.items()):
+        part_arrays, meta[part] = _dataset_arrays(ds, f"p{j}_")
+        arrays.update(part_arrays)
+    arrays["meta"] = np.array(json.dumps(meta, allow_nan=True))
+    path = folder / f"{key}.npz"
+    tmp = temporary_path(path)
+    try:
+        with open(tmp, "wb") as file:
+            np.savez(file, **arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def load_checkpoints(folder: str | Path) -> dict[str, dict[str, xr.Dataset]]:
+    """{key: {part: Dataset}} of every sound checkpoint in ``folder`` (a damaged one is skipped:
+    its run is simulated again)."""
+    found = {}
+    for path in sorted(Path(folder).glob("*.npz")) if Path(folder).is_dir() else []:
+        try:
+            with np.load(path, allow_pickle=False) as npz:
+                arrays = {name: npz[name] for name in npz.files}
+            meta = json.loads(str(arrays.pop("meta")))
+            found[path.stem] = {part: _arrays_dataset(arrays, m) for part, m in meta.items()}
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
+            print(f"granpipe: checkpoint {path} is damaged ({err}): its run is made again")
+    return found
+
+
+def remove_checkpoints(folder: str | Path) -> None:
+    shutil.rmtree(folder, ignore_errors=True)
+
+
+__all__ = ["RUN_DIM", "load_batch", "load_checkpoints", "open_run", "open_runs", "pack", "reference",
+           "remove_checkpoints", "run_names", "save_checkpoint", "select", "split_reference", "unpack",
+           "unpack_all"]
