@@ -10,7 +10,7 @@ import pytest
 from granpipe import physics
 from granpipe.analysis import steady, summarize_run
 from granpipe.analysis.energy import master_energy_J
-from granpipe.datasets import make_dataset
+from granpipe.variables import make_dataset
 from granpipe.scene import Scene
 
 LOCKED_PHASE = {"left": 0.77, "right": 0.27}

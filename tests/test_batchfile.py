@@ -80,7 +80,11 @@ def test_select_by_index_and_clear_errors():
 
 def test_checkpoints_round_trip_and_a_damaged_one_is_skipped(tmp_path):
     batchfile.save_checkpoint(tmp_path, "k1", {"run": RUNS["G20_r0"], "summary": RUNS["G20_r2"]})
-    (tmp_path / "k2.npz").write_bytes(b"PK\x03\x04 cut off")
+    flipped = bytearray(batchfile.save_checkpoint(tmp_path, "k2", {"run": RUNS["G20_r1"]}).read_bytes())
+    flipped[-5] ^= 0x01                                     # one bit of the data
+    (tmp_path / "k2.ckpt").write_bytes(bytes(flipped))
+    cut = batchfile.save_checkpoint(tmp_path, "k3", {"run": RUNS["G20_r1"]})
+    cut.write_bytes(cut.read_bytes()[:40])
     found = batchfile.load_checkpoints(tmp_path)
     assert set(found) == {"k1"}
     xr.testing.assert_identical(found["k1"]["run"], RUNS["G20_r0"])

@@ -28,7 +28,8 @@ import xarray as xr
 
 from granpipe import cli, restart
 from granpipe.analysis import summarize_run
-from granpipe.datasets import REGISTRY, RUN_STATE_VARIABLES, open_dataset, write_netcdf
+from granpipe.datasets import open_dataset, write_netcdf
+from granpipe.variables import REGISTRY, RUN_STATE_VARIABLES
 from granpipe.kernels import layout as L
 from granpipe.scene import Scene
 from granpipe.simulate import final_state_digest, simulate

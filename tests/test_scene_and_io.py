@@ -9,7 +9,8 @@ import xarray as xr
 
 from granpipe import physics
 from granpipe.cli import main
-from granpipe.datasets import CorruptDatasetError, make_dataset, open_dataset, write_netcdf
+from granpipe.datasets import CorruptDatasetError, open_dataset, write_netcdf
+from granpipe.variables import make_dataset
 from granpipe.scene import Scene, SceneError
 from granpipe.simulate import simulate
 

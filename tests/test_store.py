@@ -77,7 +77,7 @@ def test_a_job_killed_half_way_keeps_its_finished_runs(tmp_path, monkeypatch):
     monkeypatch.setattr(simulate_module, "simulate", dies_on_the_third)
     with pytest.raises(KeyboardInterrupt):
         job(tmp_path, runs(replicas=4))
-    assert not (tmp_path / "runs.nc").exists() and len(list((tmp_path / "checkpoints").glob("*.npz"))) == 2
+    assert not (tmp_path / "runs.nc").exists() and len(list((tmp_path / "checkpoints").glob("*.ckpt"))) == 2
     monkeypatch.setattr(simulate_module, "simulate", real)
     t = job(tmp_path, runs(replicas=4))
     assert (t.simulated, t.reused) == (2, 2)
@@ -93,7 +93,7 @@ def test_a_damaged_previous_file_or_checkpoint_is_made_again(tmp_path):
     data = (tmp_path / "runs.nc").read_bytes()
     (tmp_path / "runs.nc").write_bytes(data[: len(data) // 2])   # as a cut copy leaves it
     (tmp_path / "checkpoints").mkdir()
-    (tmp_path / "checkpoints" / ("0" * 64 + ".npz")).write_bytes(b"PK\x03\x04 cut off")
+    (tmp_path / "checkpoints" / ("0" * 64 + ".ckpt")).write_bytes(b"GRANPIPE-CHECKPOINT-1\n cut off")
     t = job(tmp_path, runs())
     assert t.simulated == 2
     open_dataset(tmp_path / "runs.nc")  # whole again

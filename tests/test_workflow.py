@@ -127,7 +127,8 @@ class Workflow:
         out = self.dry_run()
         assert "Nothing to be done" not in out
         for line in re.findall(r"^\s+output: (.*)$", out, re.M):
-            for path in (self.root / p.strip() for p in line.split(",")):
+            # an update() output is listed as "path (update)"
+            for path in (self.root / p.strip().removesuffix(" (update)") for p in line.split(",")):
                 if path.suffix == ".nc":
                     # a readable (empty) netCDF: the workflow removes unreadable ones
                     path.parent.mkdir(parents=True, exist_ok=True)
@@ -400,7 +401,8 @@ _PAUSED_WRITER = """
 import sys, time
 from pathlib import Path
 import numpy as np, xarray as xr
-from granpipe.datasets import make_dataset, write_netcdf
+from granpipe.datasets import write_netcdf
+from granpipe.variables import make_dataset
 
 ready, go, target = map(Path, sys.argv[1:])
 write = xr.Dataset.to_netcdf
@@ -529,8 +531,10 @@ def test_killed_job_leaves_no_output_and_only_it_reruns(how, tmp_path):
         os.kill(pid, signal.SIGTERM)
     proc.wait(timeout=120)
     output = proc.stdout.read().decode()
-    # Nothing half-written: no batch file, no temporary file.
-    assert not (work.root / target).exists(), output
+    # Nothing half-written: no temporary file, and a batch file only if whole
+    # (the job may have finished its run before the signal reached it).
+    if (work.root / target).exists():
+        open_dataset(work.root / target)
     assert not list((work.root / "results").glob("**/.*.tmp")), output
     replan = work.snakemake("--dry-run", target)
     assert "simulate" in replan.stdout + replan.stderr, output
@@ -554,14 +558,14 @@ def test_a_job_killed_mid_batch_keeps_its_finished_runs_and_damages_nothing(tmp_
     proc = subprocess.Popen([sys.executable, "-m", "snakemake", "--cores", "1", target], cwd=work.root, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     deadline = time.monotonic() + 300
-    while not list(checkpoints.glob("*.npz")) and proc.poll() is None and time.monotonic() < deadline:
+    while not list(checkpoints.glob("*.ckpt")) and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.02)
     (pid,) = _job_pids(work.root, "simulate.py") or [None]
     assert pid and proc.poll() is None, "the job ended before it could be killed"
     os.kill(pid, signal.SIGKILL)
     proc.wait(timeout=120)
     output = proc.stdout.read().decode()
-    finished = len(list(checkpoints.glob("*.npz")))
+    finished = len(list(checkpoints.glob("*.ckpt")))
     assert 1 <= finished < 3, output
     assert not (work.root / target).exists(), output
     assert not list((work.root / "results").glob("**/.*.tmp")), output

@@ -72,7 +72,7 @@ from granpipe.analysis import summarize_run
 from granpipe.analysis.phase import circular_mean_phase
 from granpipe.analysis.states import Outcome, label_order, run_outcome
 from granpipe.collide import collide
-from granpipe.datasets import make_dataset
+from granpipe.variables import make_dataset
 from granpipe.scene import Scene
 from granpipe.simulate import simulate
 from granpipe.starts import replica_scene

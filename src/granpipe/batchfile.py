@@ -28,8 +28,8 @@ run_meta              (run)           JSON: the run's global attributes (its
 bit-for-bit. :func:`open_run` reads a run from a file by reference,
 ``path::name``, loading each batch file once (:func:`load_batch`).
 Checkpoints (:func:`save_checkpoint`) keep a job's finished runs while the
-job goes on, in a format that costs milliseconds, so a killed job loses only
-its unfinished runs.
+job goes on, in a format that costs a millisecond, so a killed job loses
+only its unfinished runs.
 """
 
 from __future__ import annotations
@@ -37,7 +37,8 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import zipfile
+import sys
+import zlib
 from collections import OrderedDict
 from pathlib import Path
 from typing import Iterable, Mapping
@@ -114,6 +115,50 @@ def _filler(template: xr.Variable, shape: tuple[int, ...]) -> np.ndarray:
     return np.zeros(shape, dtype=template.dtype)
 
 
+DERIVED_FROM_IMPACTS = ("impact", "impact_period", "impact_phase", "impact_count", "largest_impact_phase",
+                        "largest_impact_force")
+"""What a run's impacts (wall, time, force) determine (granpipe.simulate.impact_records):
+not stored, made again when the run is read, bit for bit."""
+
+
+def _impact_inputs(ds: xr.Dataset) -> dict | None:
+    if not {"impact_time", "impact_wall", "impact_force", "period"} <= set(ds.variables) \
+            or "derived_period_s" not in ds.attrs or ds.sizes["period"] == 0:
+        return None
+    counts = ds.variables.get("impact_count")
+    transient = int(np.argmax(counts.values[:, 0] >= 0)) if counts is not None else 0
+    if counts is not None and not (counts.values[:, 0] >= 0).any():
+        transient = ds.sizes["period"]
+    return {"period_s": float(ds.attrs["derived_period_s"]), "first_period": int(ds["period"].values[0]),
+            "periods": int(ds.sizes["period"]), "transient_periods": transient}
+
+
+def _derived(ds: xr.Dataset, inputs: Mapping) -> dict[str, np.ndarray]:
+    from granpipe.simulate import impact_records
+
+    out = impact_records(ds.variables["impact_wall"].values, ds.variables["impact_time"].values,
+                         ds.variables["impact_force"].values, **inputs)
+    out["impact"] = np.arange(ds.sizes["impact"])
+    return out
+
+
+def _compact(ds: xr.Dataset) -> tuple[xr.Dataset, dict | None]:
+    """The run without what its impacts determine, where remaking it gives the
+    same bits (checked here), and what is needed to remake it."""
+    inputs = _impact_inputs(ds)
+    if inputs is None:
+        return ds, None
+    remade = _derived(ds, inputs)
+    names = [n for n in DERIVED_FROM_IMPACTS if n in ds.variables and remade[n].dtype == ds.variables[n].dtype
+             and remade[n].shape == ds.variables[n].shape
+             and np.array_equal(remade[n], ds.variables[n].values, equal_nan=remade[n].dtype.kind == "f")]
+    if not names:
+        return ds, None
+    attrs = {n: {k: _jsonable(v) for k, v in ds.variables[n].attrs.items()} for n in names}
+    coords = [n for n in names if n in ds.coords]
+    return ds.drop_vars(names), {**inputs, "names": names, "attrs": attrs, "coords": coords}
+
+
 def pack(runs: Mapping[str, xr.Dataset], index: Mapping[str, Mapping[str, object]],
          title: str) -> xr.Dataset:
     """One dataset of the ``runs`` ({name: Dataset}), with ``index`` ({name:
@@ -121,7 +166,8 @@ def pack(runs: Mapping[str, xr.Dataset], index: Mapping[str, Mapping[str, object
     names = list(runs)
     if not names:
         raise ValueError("a batch needs at least one run")
-    members = [runs[name] for name in names]
+    compact = [_compact(runs[name]) for name in names]
+    members = [ds for ds, _ in compact]
     shared = _shared_dims(members)
     templates: dict[str, xr.Variable] = {}
     for ds in members:
@@ -131,8 +177,7 @@ def pack(runs: Mapping[str, xr.Dataset], index: Mapping[str, Mapping[str, object
     variables: dict[str, xr.Variable] = {}
     for name, template in templates.items():
         if name in shared:
-            variables[name] = xr.Variable((name,), _plain_values(runs[names[0]][name].values),
-                                          attrs=template.attrs)
+            variables[name] = xr.Variable((name,), _plain_values(template.values), attrs=template.attrs)
             continue
         ragged = [d for d in template.dims if d not in shared]
         if len(ragged) > 1:
@@ -140,7 +185,7 @@ def pack(runs: Mapping[str, xr.Dataset], index: Mapping[str, Mapping[str, object
         parts = []
         for ds in members:
             if name in ds.variables:
-                parts.append(_plain_values(ds[name].values))
+                parts.append(_plain_values(ds.variables[name].values))
             else:
                 shape = tuple(ds.sizes.get(d, 0) for d in template.dims)
                 parts.append(_filler(template, shape))
@@ -154,8 +199,8 @@ def pack(runs: Mapping[str, xr.Dataset], index: Mapping[str, Mapping[str, object
             (RUN_DIM,), np.array([ds.sizes.get(dim, 0) for ds in members], dtype=np.int64),
             attrs={"units": "1", "long_name": f"rows of {dim} each run holds", "sample_dimension": dim})
     meta = [json.dumps({"attrs": {k: _netcdf_attr(v) for k, v in ds.attrs.items()},
-                        "variables": sorted(ds.data_vars), "coords": sorted(ds.coords)},
-                       sort_keys=True, allow_nan=True) for ds in members]
+                        "variables": sorted(ds.data_vars), "coords": sorted(ds.coords), "derived": derived},
+                       sort_keys=True, allow_nan=True) for ds, derived in compact]
     variables[META] = xr.Variable((RUN_DIM,), np.array(meta, dtype=str), attrs=RUN_ATTRS[META])
     coords = {RUN_DIM: xr.Variable((RUN_DIM,), np.array(names, dtype=str), attrs=RUN_ATTRS[RUN_DIM])}
     fields = list(index[names[0]])
@@ -217,6 +262,17 @@ def _unpack_at(batch: xr.Dataset, i: int, offsets: Mapping[str, np.ndarray],
     needed = {d for v in data.values() for d in v.dims}
     coords = {name: piece(name) for name in meta["coords"]
               if wanted is None or set(batch.variables[name].dims) - {RUN_DIM} <= needed}
+    derived = meta.get("derived")
+    if derived and (wanted is None or set(derived["names"]) & set(wanted)):
+        inputs = xr.Dataset({n: piece(n) for n in ("impact_wall", "impact_time", "impact_force")})
+        remade = _derived(inputs, {k: derived[k] for k in ("period_s", "first_period", "periods",
+                                                           "transient_periods")})
+        dims = {"impact": ("impact",), "impact_period": ("impact",), "impact_phase": ("impact",)}
+        for name in derived["names"]:
+            if wanted is not None and name not in wanted and name != "impact":
+                continue
+            var = xr.Variable(dims.get(name, ("period", "wall")), remade[name], attrs=derived["attrs"][name])
+            (coords if name in derived["coords"] else data)[name] = var
     return xr.Dataset(data, coords=coords, attrs=meta["attrs"])
 
 
@@ -307,21 +363,37 @@ def _arrays_dataset(arrays, meta: dict) -> xr.Dataset:
     return xr.Dataset(data, coords=coords, attrs=meta["attrs"])
 
 
+CHECKPOINT_MAGIC = b"GRANPIPE-CHECKPOINT-1\n"
+
+
 def save_checkpoint(folder: str | Path, key: str, parts: Mapping[str, xr.Dataset]) -> Path:
-    """Keep ``parts`` ({"run": ds, "summary": ds}) of the run ``key`` in ``folder``,
-    atomically (an uncompressed .npz: zip's CRC-32 checks it when read)."""
+    """Keep ``parts`` ({"run": ds, "summary": ds}) of the run ``key`` in ``folder``, atomically.
+
+    One file: a JSON header (each array's dtype, shape and place, the
+    datasets' dims and attributes, a CRC-32 of the data) and the arrays' raw
+    bytes after it. Not .npz: zip's per-member cost made a checkpoint cost
+    30 ms for a run of 0.4 s (benchmarks/bench_overhead.py); this costs ~1 ms.
+    """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     arrays, meta = {}, {}
     for j, (part, ds) in enumerate(parts.items()):
         part_arrays, meta[part] = _dataset_arrays(ds, f"p{j}_")
         arrays.update(part_arrays)
-    arrays["meta"] = np.array(json.dumps(meta, allow_nan=True))
-    path = folder / f"{key}.npz"
+    places, chunks, offset = {}, [], 0
+    for name, values in arrays.items():
+        data = np.ascontiguousarray(values).tobytes()
+        places[name] = {"dtype": values.dtype.str, "shape": list(values.shape), "offset": offset, "size": len(data)}
+        chunks.append(data)
+        offset += len(data)
+    payload = b"".join(chunks)
+    header = json.dumps({"datasets": meta, "arrays": places, "crc32": zlib.crc32(payload)},
+                        allow_nan=True).encode()
+    path = folder / f"{key}.ckpt"
     tmp = temporary_path(path)
     try:
         with open(tmp, "wb") as file:
-            np.savez(file, **arrays)
+            file.write(CHECKPOINT_MAGIC + len(header).to_bytes(8, "little") + header + payload)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -329,18 +401,31 @@ def save_checkpoint(folder: str | Path, key: str, parts: Mapping[str, xr.Dataset
     return path
 
 
+def _read_checkpoint(path: Path) -> dict[str, xr.Dataset]:
+    raw = path.read_bytes()
+    if not raw.startswith(CHECKPOINT_MAGIC):
+        raise ValueError("not a granpipe checkpoint")
+    at = len(CHECKPOINT_MAGIC)
+    length = int.from_bytes(raw[at:at + 8], "little")
+    header = json.loads(raw[at + 8:at + 8 + length])
+    payload = raw[at + 8 + length:]
+    if zlib.crc32(payload) != header["crc32"]:
+        raise ValueError("its data do not match their CRC-32")
+    arrays = {name: np.frombuffer(payload, dtype=np.dtype(p["dtype"]), count=int(np.prod(p["shape"])),
+                                  offset=p["offset"]).reshape(p["shape"]).copy()
+              for name, p in header["arrays"].items()}
+    return {part: _arrays_dataset(arrays, m) for part, m in header["datasets"].items()}
+
+
 def load_checkpoints(folder: str | Path) -> dict[str, dict[str, xr.Dataset]]:
     """{key: {part: Dataset}} of every sound checkpoint in ``folder`` (a damaged one is skipped:
     its run is simulated again)."""
     found = {}
-    for path in sorted(Path(folder).glob("*.npz")) if Path(folder).is_dir() else []:
+    for path in sorted(Path(folder).glob("*.ckpt")) if Path(folder).is_dir() else []:
         try:
-            with np.load(path, allow_pickle=False) as npz:
-                arrays = {name: npz[name] for name in npz.files}
-            meta = json.loads(str(arrays.pop("meta")))
-            found[path.stem] = {part: _arrays_dataset(arrays, m) for part, m in meta.items()}
-        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
-            print(f"granpipe: checkpoint {path} is damaged ({err}): its run is made again")
+            found[path.stem] = _read_checkpoint(path)
+        except (OSError, ValueError, KeyError, TypeError) as err:
+            print(f"granpipe: checkpoint {path} is damaged ({err}): its run is made again", file=sys.stderr)
     return found
 
 

@@ -2,7 +2,7 @@
 
 Every run file holds the kernel's state where the run ended (all of
 :class:`granpipe.kernels.layout.KernelState`) as the ``final_*`` variables of
-:data:`granpipe.datasets.RUN_STATE_VARIABLES`, and the period it ended at as
+:data:`granpipe.variables.RUN_STATE_VARIABLES`, and the period it ended at as
 ``final_period``. ``granpipe.simulate.simulate(scene, continue_from=ds)``
 starts from it: 600 periods continued for 400 are, bit for bit, the run of
 1000 (tests/test_continue.py). A continued run stores where it began as the

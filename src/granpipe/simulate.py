@@ -27,7 +27,7 @@ import numpy as np
 import xarray as xr
 
 from granpipe import physics, restart
-from granpipe.datasets import make_dataset
+from granpipe.variables import make_dataset
 from granpipe.kernels import layout as L
 from granpipe.kernels.chain import Flags
 from granpipe.kernels.event import run_event
@@ -409,20 +409,32 @@ def _impact_variables(scene: Scene, run: KernelRun) -> dict[str, np.ndarray]:
     # A continued run's first peak may lie just before its start (detected after
     # it): it belongs to the run continued from, which never saw it detected.
     own = period_index >= run.first_period
-    pk, wall, t, cycles, period_index = pk[own], wall[own], t[own], cycles[own], period_index[own]
+    return {"impact_wall": wall[own], "impact_time": t[own], "impact_force": pk[own, L.PK_FORCE],
+            **impact_records(wall[own], t[own], pk[own, L.PK_FORCE], run.derived.period_s, run.first_period,
+                             periods, scene.integration.transient_periods)}
+
+
+def impact_records(wall: np.ndarray, t: np.ndarray, force: np.ndarray, period_s: float, first_period: int,
+                   periods: int, transient_periods: int) -> dict[str, np.ndarray]:
+    """What the impacts (wall, time [s], force [N], in time order) say per impact
+    and per period: the impact's period and phase, and per period and wall the
+    impact count (-1 in the transient) and the largest impact's force and phase.
+    One formula for the run and for a batch file, which stores only the impacts
+    and makes these again, bit for bit (granpipe.batchfile)."""
+    cycles = t / period_s
+    period_index = np.floor(cycles).astype(np.int64)
     phase = cycles - period_index
-    row = period_index - run.first_period
+    row = period_index - first_period
     count = np.zeros((periods, 2), dtype=np.int32)
     np.add.at(count, (row, wall), 1)
     largest_force = np.full((periods, 2), np.nan)
     largest_phase = np.full((periods, 2), np.nan)
-    order = np.argsort(pk[:, L.PK_FORCE], kind="stable")  # ascending: the largest is written last
-    largest_force[row[order], wall[order]] = pk[order, L.PK_FORCE]
+    order = np.argsort(force, kind="stable")  # ascending: the largest is written last
+    largest_force[row[order], wall[order]] = force[order]
     largest_phase[row[order], wall[order]] = phase[order]
-    recorded = np.arange(periods) >= scene.integration.transient_periods
+    recorded = np.arange(periods) >= transient_periods
     count_f = np.where(recorded[:, None], count, -1)
-    return {"impact_wall": wall, "impact_time": t, "impact_force": pk[:, L.PK_FORCE],
-            "impact_period": period_index, "impact_phase": phase,
+    return {"impact_period": period_index, "impact_phase": phase,
             "impact_count": count_f.astype(np.int32), "largest_impact_phase": largest_phase,
             "largest_impact_force": largest_force}
 

@@ -22,7 +22,7 @@ import numpy as np
 import xarray as xr
 
 from granpipe.analysis.sweep import final_state_view
-from granpipe.datasets import make_dataset
+from granpipe.variables import make_dataset
 
 WALLS = ("left", "right")
 WALL_EXTREME_PHASE = {"left": 0.75, "right": 0.25}

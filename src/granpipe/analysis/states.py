@@ -65,7 +65,7 @@ import xarray as xr
 from granpipe.analysis.modes import LOCK_MIN_COUNT_REGULARITY, MODES
 from granpipe.analysis.phase import WALLS, circular_mean_phase
 from granpipe.analysis.sweep import SWEEP_DIMS
-from granpipe.datasets import make_dataset
+from granpipe.variables import make_dataset
 
 DISORDERED = "disordered"
 """Label of the state with no grain in resonance (NRM): chaotic, but an attractor all the same."""

@@ -67,7 +67,7 @@ import numpy as np
 import xarray as xr
 
 from granpipe.analysis import energy, impacts, modes, phase, steady
-from granpipe.datasets import make_dataset
+from granpipe.variables import make_dataset
 from granpipe.scene import Scene
 
 TRANSIENT_MODE = "transient"

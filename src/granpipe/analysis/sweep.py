@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from granpipe.datasets import make_dataset
+from granpipe.variables import make_dataset
 
 SWEEP_DIMS = ("Gamma", "phi", "N", "f")
 

@@ -16,7 +16,7 @@ import granpipe
 PACKAGE = Path(granpipe.__file__).parent
 
 # What each stage computes with, beyond its own script. Not scene.py (a changed
-# default changes the scenes, which are params already) nor datasets.py (its
+# default changes the scenes, which are params already) nor variables.py (its
 # registry holds names and units, not numbers): editing them reruns nothing.
 SIMULATION = ("kernels/*.py", "simulate.py", "physics.py")
 ANALYSIS = ("analysis/*.py", "physics.py")
