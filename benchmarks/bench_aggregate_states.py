@@ -33,7 +33,7 @@ def summary_template():
 
 def main() -> None:
     from granpipe import batchfile
-    from granpipe.analysis.states import STATE_VARIABLES, aggregate_states
+    from granpipe.analysis.states import aggregate_states
     from granpipe.datasets import open_rule_inputs, write_netcdf
 
     template = summary_template()
@@ -69,9 +69,9 @@ def main() -> None:
         size = sum(p.stat().st_size for p in root.glob("*.nc")) / 1e6
         batchfile._LOADED.clear()
         start = time.perf_counter()
-        summaries = open_rule_inputs(refs, STATE_VARIABLES)
+        summaries = open_rule_inputs(refs, views=True)
         for path in sweeps:
-            summaries += list(batchfile.unpack_all(batchfile.load_batch(path), STATE_VARIABLES).values())
+            summaries += batchfile.run_views(batchfile.load_batch(path))
         read = time.perf_counter() - start
         start = time.perf_counter()
         states = aggregate_states(summaries, 100)

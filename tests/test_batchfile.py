@@ -89,3 +89,13 @@ def test_checkpoints_round_trip_and_a_damaged_one_is_skipped(tmp_path):
     assert set(found) == {"k1"}
     xr.testing.assert_identical(found["k1"]["run"], RUNS["G20_r0"])
     xr.testing.assert_identical(found["k1"]["summary"], RUNS["G20_r2"])
+
+
+def test_a_view_offers_each_variable_as_the_run_holds_it():
+    packed = batchfile.pack(RUNS, INDEX, "test")
+    for view, (name, original) in zip(batchfile.run_views(packed), RUNS.items()):
+        assert view.attrs == {k: (list(v) if isinstance(v, tuple) else v) for k, v in original.attrs.items()}
+        assert set(view) == set(original.variables)
+        for variable in original.variables:
+            np.testing.assert_array_equal(view[variable].values, original[variable].values)
+        assert int(view["final_period"]) == int(original["final_period"])

@@ -40,8 +40,9 @@ import shutil
 import sys
 import zlib
 from collections import OrderedDict
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Iterable, Mapping
+from typing import Iterable
 
 import numpy as np
 import xarray as xr
@@ -276,6 +277,56 @@ def _unpack_at(batch: xr.Dataset, i: int, offsets: Mapping[str, np.ndarray],
     return xr.Dataset(data, coords=coords, attrs=meta["attrs"])
 
 
+class RunView(Mapping):
+    """One run of a loaded batch, read only, each variable made when it is
+    asked for (an xarray Variable: ``.values``, ``int()``, ``float()``) and
+    the run's ``attrs``: what an aggregation over thousands of runs reads,
+    at a few microseconds a variable where a Dataset costs milliseconds.
+    Variables that :func:`pack` left to be remade are not offered."""
+
+    def __init__(self, batch: xr.Dataset, i: int, offsets: Mapping[str, np.ndarray], meta: dict):
+        self._batch, self._i, self._offsets = batch, i, offsets
+        self._names = [n for n in meta["variables"] + meta["coords"]]
+        self.attrs = meta["attrs"]
+
+    def __getitem__(self, name: str) -> xr.Variable:
+        if name not in self._names:
+            raise KeyError(name)
+        var = self._batch.variables[name]
+        if var.dims and var.dims[0] == RUN_DIM:
+            return xr.Variable(var.dims[1:], _plain_values(var.values[self._i]), fastpath=True)
+        ragged = [d for d in var.dims if d in self._offsets]
+        values = var.values
+        if ragged:
+            axis = var.dims.index(ragged[0])
+            start, end = self._offsets[ragged[0]][self._i], self._offsets[ragged[0]][self._i + 1]
+            values = values[(slice(None),) * axis + (slice(start, end),)]
+        return xr.Variable(var.dims, _plain_values(values), fastpath=True)
+
+    def __iter__(self):
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+
+def run_views(batch: xr.Dataset) -> list[RunView]:
+    """Every run of a loaded batch as a :class:`RunView`, in order."""
+    offsets = _offsets(batch)
+    return [RunView(batch, i, offsets, json.loads(str(meta))) for i, meta in enumerate(batch[META].values)]
+
+
+def open_run_views(refs: Iterable[str | Path]) -> list[RunView]:
+    """The runs of ``refs`` (``file::name``) as views, in order, each file read once."""
+    refs = [split_reference(ref) for ref in refs]
+    by_file: dict[Path, dict[str, RunView]] = {}
+    for path, _ in refs:
+        if path not in by_file:
+            batch = load_batch(path)
+            by_file[path] = dict(zip(run_names(batch), run_views(batch)))
+    return [by_file[path][name] for path, name in refs]
+
+
 def reference(path: str | Path, name: str) -> str:
     return f"{path}{REFERENCE_SEPARATOR}{name}"
 
@@ -433,6 +484,7 @@ def remove_checkpoints(folder: str | Path) -> None:
     shutil.rmtree(folder, ignore_errors=True)
 
 
-__all__ = ["RUN_DIM", "load_batch", "load_checkpoints", "open_run", "open_runs", "pack", "reference",
+__all__ = ["RUN_DIM", "RunView", "load_batch", "load_checkpoints", "open_run", "open_run_views", "open_runs",
+           "pack", "reference", "run_views",
            "remove_checkpoints", "run_names", "save_checkpoint", "select", "split_reference", "unpack",
            "unpack_all"]

@@ -158,15 +158,18 @@ def open_rule_input(path: str | Path) -> xr.Dataset:
     return open_rule_inputs([path])[0]
 
 
-def open_rule_inputs(paths, variables=None) -> list[xr.Dataset]:
+def open_rule_inputs(paths, views: bool = False) -> list:
     """:func:`open_rule_input` of many paths or runs (``file::name``), each
-    file read once; ``variables``: of each run only those."""
+    file read once; ``views``: runs as granpipe.batchfile.RunView, for
+    aggregations over thousands of them."""
     from granpipe import batchfile
 
     paths = list(paths)
     try:
+        if views:
+            return batchfile.open_run_views(paths)
         if all(batchfile.split_reference(p)[1] is not None for p in paths):
-            return batchfile.open_runs(paths, variables)
+            return batchfile.open_runs(paths)
         return [open_dataset(p) for p in paths]
     except CorruptDatasetError as err:
         if err.path is None:

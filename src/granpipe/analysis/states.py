@@ -119,13 +119,6 @@ def label_order(labels: Iterable[str]) -> list[str]:
     return sorted(set(labels), key=lambda s: (label_n(s), s != DISORDERED, s))
 
 
-STATE_VARIABLES = ("window_final_state", "final_state_start", "final_state_end", "state_is_transient",
-                   "final_state_mean_impact_phase", "final_state_E_t", "final_state_n_resonant",
-                   "state_impact_count_mode", "state_impact_count_regularity", "final_state_E_t_over_nE1",
-                   "final_state_n_resonant_count")
-"""The summary variables :func:`run_outcome` reads: all that a state table needs of a run."""
-
-
 def run_outcome(summary: xr.Dataset, min_state_periods: int = MIN_STATE_PERIODS) -> Outcome:
     """The state a run ended in, from its summary (module docstring)."""
     final = int(summary["window_final_state"])
