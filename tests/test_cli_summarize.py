@@ -162,3 +162,26 @@ def test_a_study_file_without_one_run_selected_is_refused_naming_the_choices(stu
 def test_a_selection_on_a_single_run_file_is_refused(locked, capsys):
     status, _, err = _summarize(capsys, locked, "--replica", "1")
     assert status == 2 and "holds one run" in err, err
+
+
+def test_a_replica_of_a_study_file_is_simulated_again_with_a_trajectory(tmp_path, capsys):
+    """`granpipe simulate --scene-of FILE::NAME --trajectory`: the replica's own
+    scene and start, so the same run (Verlet: a trajectory leaves its steps as they are)."""
+    from granpipe.batch import replica_batch
+
+    scene = {"grains": {"N": 2}, "drive": {"Gamma": 20.0},
+             "integration": {"integrator": "verlet", "dt_s": 2.0e-7, "periods": 4, "transient_periods": 2},
+             "observables": {"energy": True, "impacts": True}}
+    runs = {f"G20_r{r}": {"scene": scene, "replica": r} for r in range(2)}
+    replica_batch(runs, tmp_path / "runs.nc", tmp_path / "summaries.nc", {"seed": 7, "velocity_scale": 1.0},
+                  {"window": (2, 4), "energy_window": (3, 4)}, {"simulation": "s", "analysis": "a"},
+                  tmp_path / "checkpoints")
+    capsys.readouterr()
+    assert main(["simulate", "--scene-of", f"{tmp_path / 'runs.nc'}::G20_r1", "--trajectory", "3:4",
+                 "-o", str(tmp_path / "again.nc")]) == 0
+    again, original = open_dataset(tmp_path / "again.nc"), open_dataset(f"{tmp_path / 'runs.nc'}::G20_r1")
+    assert again.attrs["replica"] == 1 and again.sizes["time"] > 0
+    for name in ("energy_start", "final_x", "final_v"):
+        assert (again[name].values == original[name].values).all(), name
+    assert main(["simulate", "--scene-of", str(tmp_path / "runs.nc"), "-o", str(tmp_path / "x.nc")]) == 2
+    assert "name one as FILE::NAME" in capsys.readouterr().err

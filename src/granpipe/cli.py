@@ -110,6 +110,12 @@ def _load_scene(args: argparse.Namespace, parent=None):
     continued from (``parent``); the options override it."""
     from granpipe.scene import Scene
 
+    if args.scene_of:
+        if args.scene or parent is not None:
+            raise UsageError("--scene-of: give it alone, without --scene or --continue-from")
+        from granpipe.analysis.summary import scene_of
+
+        return scene_of(_load_run(args.scene_of, "--scene-of")).replace(**_overrides(args))
     if not args.scene:
         return (Scene() if parent is None else _continued_scene(parent)).replace(**_overrides(args))
     try:
@@ -130,18 +136,23 @@ def _continued_scene(parent):
 
 def _load_parent(path_text: str):
     """The run file to continue from, or a UsageError saying why it cannot be read."""
+    return _load_run(path_text, "--continue-from")
+
+
+def _load_run(path_text: str, option: str):
+    """One run: a run file, or FILE::NAME in a study's batch file; a UsageError naming ``option``."""
     from granpipe.datasets import CorruptDatasetError, open_dataset
 
     try:
-        parent = open_dataset(path_text)
+        run = open_dataset(path_text)
     except FileNotFoundError:
-        raise UsageError(f"--continue-from {path_text!r}: no such file") from None
+        raise UsageError(f"{option} {path_text!r}: no such file") from None
     except (CorruptDatasetError, KeyError) as err:
-        raise UsageError(f"--continue-from: {err}") from None
-    if "run" in parent.dims:
-        raise UsageError(f"--continue-from {path_text!r}: a study's batch of {parent.sizes['run']} runs; "
-                         f"name one as FILE::NAME, e.g. {path_text}::{parent['run'].values[0]}")
-    return parent
+        raise UsageError(f"{option}: {err}") from None
+    if "run" in run.dims:
+        raise UsageError(f"{option} {path_text!r}: a study's batch of {run.sizes['run']} runs; "
+                         f"name one as FILE::NAME, e.g. {path_text}::{run['run'].values[0]}")
+    return run
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
@@ -154,6 +165,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     check_memory(scene, _memory_limit(args))
     output = _check_output(args.output)   # last: it makes the folder, for a run that will go ahead
     ds = simulate(scene, progress=args.progress, continue_from=parent)
+    if args.scene_of:   # the same replica: say which, as its original says
+        original = _load_run(args.scene_of, "--scene-of").attrs
+        ds.attrs.update({k: v for k, v in original.items() if k == "start_origin" or k.startswith("replica")})
     write_netcdf(ds, output)
     print(f"wrote {output}: {scene.grains.N} grains, {scene.integration.periods} periods, "
           f"{ds.attrs['wall_clock_s']:.2f} s ({scene.integration.integrator})")
@@ -325,6 +339,10 @@ def build_parser() -> argparse.ArgumentParser:
                           "no trajectory unless given), the options override what a continued run may change "
                           "(the drive's Gamma, --periods, --transient, --trajectory, --contact-steps, --eta-sep); "
                           "periods count from the continued run's start")
+    sim.add_argument("--scene-of", metavar="RUN",
+                     help="simulate again the scene of this run, its start included (a run file, or FILE::NAME "
+                          "for a replica of a study's batch file): with --trajectory FIRST:LAST, the replica "
+                          "with a trajectory window")
     sim.add_argument("--n", type=_scalar, help="number of grains N")
     sim.add_argument("--phi", type=_scalar, help="filling fraction phi = N d / L")
     sim.add_argument("--f", type=_scalar, help="drive frequency [Hz]")
