@@ -25,9 +25,10 @@ import xarray as xr
 import yaml
 
 from granpipe.datasets import (DIGEST_ATTRIBUTE, CorruptDatasetError, content_digest, job_output_of,
-                               make_dataset, open_dataset, open_rule_input, write_netcdf)
+                               open_dataset, open_rule_input, write_netcdf)
 from granpipe.scene import Scene
 from granpipe.simulate import simulate
+from granpipe.variables import make_dataset
 
 SIGNALS = [pytest.param(signal.SIGINT, id="SIGINT"), pytest.param(signal.SIGTERM, id="SIGTERM")]
 
@@ -351,7 +352,9 @@ def test_workflow_rebuilds_a_run_whose_data_is_damaged(tmp_path):
     time_s = open_dataset(f"{run}::G20_r0").time.values
     offset = run.read_bytes().find(time_s[len(time_s) // 2:len(time_s) // 2 + 2].tobytes())
     assert offset > 0
+    made = run.stat()
     _flip(run, offset + 3, run)
+    os.utime(run, ns=(made.st_atime_ns, made.st_mtime_ns))  # silent damage: the file's time unchanged
     planned = work.snakemake("--dry-run", target)
     assert "Nothing to be done" in planned.stdout + planned.stderr   # its header is sound
     failed = work.snakemake(target, "--forcerun", "fig4_collisions", check=False)   # --forcerun takes a list

@@ -14,6 +14,7 @@ submitted; and every rule log records that id (SLURM_JOB_ID=<id>, written
 by granpipe.joblog).
 """
 
+import json
 import re
 import sys
 from pathlib import Path
@@ -111,13 +112,22 @@ def check_ran_under_slurm(local, slurm):
 
 
 def without_timing(ds):
-    return ds.drop_vars(
+    ds = ds.drop_vars(
         [
             name
             for name, var in ds.variables.items()
             if TIMING.search(f"{name} {var.attrs.get('long_name', '')}")
         ]
     )
+    if "run_meta" in ds.variables:  # a batch file: each run's attributes, as JSON
+        ds = ds.assign(run_meta=(ds["run_meta"].dims, [untimed_meta(text) for text in ds["run_meta"].values]))
+    return ds
+
+
+def untimed_meta(text):
+    meta = json.loads(str(text))
+    meta["attrs"] = {k: v for k, v in meta["attrs"].items() if not TIMING.search(k)}
+    return json.dumps(meta, sort_keys=True)
 
 
 def check_same_results(local, slurm):
