@@ -8,11 +8,13 @@ import sys
 from pathlib import Path
 
 from granpipe.tempfiles import remove_stale_temporaries
+from granpipe.workflow.canonical import canonicalise
 from granpipe.workflow import (
     STATES_STUDIES,
     SWEEP_STUDIES,
     ConfigError,
     Plan,
+    checkpoint_folder,
     damaged_files,
     figure_hash,
     stage_hashes,
@@ -22,6 +24,9 @@ from granpipe.workflow import (
 # Compiled numba kernels are cached under the project and shared by all jobs,
 # so that only the first job of a fresh checkout pays for compilation.
 os.environ.setdefault("NUMBA_CACHE_DIR", str(Path("results/.numba").resolve()))
+
+# Keys in one order before anything reads them: params then compare by content.
+canonicalise(config)
 
 try:
     validate_schema(
@@ -33,9 +38,6 @@ except ConfigError as err:
     sys.exit(f"Error in the workflow config: {err}")
 
 SOURCES = stage_hashes()
-
-# Every run and summary by recipe (granpipe.store): shared by all jobs.
-STORE = "results/store"
 
 
 def rule_resources(name):
@@ -66,13 +68,13 @@ def sweep_inputs(wildcards):
     if not PLAN.continuations[study]["seeds"]:
         return []
     points = PLAN.sweeps[(study, wildcards.scan, wildcards.direction)].points
-    return PLAN.batch_folders("runs", points) + PLAN.batch_folders("summaries", points)
+    return PLAN.batch_files("runs", points) + PLAN.batch_files("summaries", points)
 
 
 def state_inputs(study):
-    """What a study's state table reads: its batches' summaries and its sweeps."""
+    """What a study's state table reads: its batches' summaries and its sweeps'."""
     return PLAN.study_batches("summaries", study) + [
-        s.folder for s in PLAN.study_sweeps(study)
+        s.file("summaries") for s in PLAN.study_sweeps(study)
     ]
 
 

@@ -127,7 +127,7 @@ import xarray as xr
 from granpipe.analysis.modes import LOCK_MIN_PRESENCE
 from granpipe.analysis.phase import LOCK_MIN_RESULTANT
 from granpipe.analysis.sweep import SWEEP_DIMS, grid_axes, grid_index, point_of
-from granpipe.datasets import REGISTRY, make_dataset, register
+from granpipe.variables import REGISTRY, make_dataset, register
 
 BLOCK_PERIODS = 25
 """Periods per block (see the module docstring for the evidence)."""

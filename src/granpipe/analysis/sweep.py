@@ -19,7 +19,7 @@ from typing import Iterable
 import numpy as np
 import xarray as xr
 
-from granpipe.datasets import make_dataset
+from granpipe.variables import make_dataset
 
 SWEEP_DIMS = ("Gamma", "phi", "N", "f")
 
