@@ -147,3 +147,46 @@ def test_cgroup_headroom_v2_and_v1(tmp_path):
     own.write_text("4:memory:/slurm/job_7\n0::/\n")
     assert cgroup_headroom_bytes(root, own) == 4_000_000
     assert cgroup_headroom_bytes(tmp_path / "none", tmp_path / "no-cgroup") is None
+
+
+@pytest.fixture(scope="module")
+def long_parent():
+    """A parent of 3000 periods (energy only: cheap) and a 5-period continuation of it."""
+    parent_scene = Scene.from_dict({"grains": {"N": 2}, "integration": {"periods": 3000},
+                                    "observables": {"impacts": False, "episodes": False}})
+    return simulate(parent_scene, progress=False), parent_scene.replace(integration={"periods": 5})
+
+
+def test_continued_run_estimate_counts_the_parents_rows_and_start_state(long_parent):
+    """A continued run's per-period arrays span the parent's 3000 rows too, it keeps
+    the state it started from, and its Dataset stores that state as start_*: the
+    estimate counts all of it (it used to count the run's own 5 periods only)."""
+    from granpipe import restart
+
+    parent, scene = long_parent
+    origin = restart.origin(parent, scene)
+    allocated = sum(a.nbytes for a in _arrays(allocate(scene, physics.derive(scene), origin)))
+    assert sum(kernel_parts(scene, origin.period).values()) == allocated
+    assert allocated > 3000 * L.NPA * 8   # the parent's rows are there
+    ds = simulate(scene, progress=False, continue_from=parent)
+    assert "start_x" in ds and sum(dataset_parts(scene, first_period=origin.period).values()) == ds.nbytes
+    estimate = estimate_memory(scene, origin.period)
+    assert estimate.total_bytes >= allocated + ds.nbytes
+    assert estimate.total_bytes > estimate_memory(scene).total_bytes + 3000 * L.NPA * 8
+
+
+def test_cli_refuses_a_continuation_whose_parent_rows_pass_the_limit(long_parent, tmp_path, capsys):
+    """100 kB: enough for 5 periods alone, not for the 3000 rows of the parent they follow."""
+    from granpipe import cli
+    from granpipe.datasets import write_netcdf
+
+    parent, scene = long_parent
+    assert estimate_memory(scene).total_bytes < 100_000 < estimate_memory(scene, 3000).total_bytes
+    write_netcdf(parent, tmp_path / "parent.nc")
+    out = tmp_path / "next.nc"
+    code = cli.main(["simulate", "--continue-from", str(tmp_path / "parent.nc"), "--periods", "5",
+                     "--memory-limit-mb", "0.1", "-o", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and "more than the limit of 0.1 MB" in err, err
+    assert "after the 3000 periods of the run continued from" in err, err
+    assert not out.exists()

@@ -145,9 +145,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from granpipe.resources import check_memory
     from granpipe.simulate import simulate
 
+    from granpipe.restart import origin
+
     parent = None if args.continue_from is None else _load_parent(args.continue_from)
     scene = _load_scene(args, parent)
-    check_memory(scene, _memory_limit(args))
+    # a continued run also spans the parent's periods (granpipe.resources)
+    first_period = 0 if parent is None else origin(parent, scene).period
+    check_memory(scene, _memory_limit(args), first_period)
     output = _check_output(args.output)   # last: it makes the folder, for a run that will go ahead
     ds = simulate(scene, progress=args.progress, continue_from=parent)
     write_netcdf(ds, output)

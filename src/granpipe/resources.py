@@ -4,7 +4,10 @@
 (exactly those of :func:`granpipe.simulate.allocate`: grain and contact state,
 per-period accumulators, the episode, impact and trajectory buffers at their
 capacities) and the Dataset that :func:`granpipe.simulate.to_dataset` makes
-from them (every buffer full: an upper bound). :func:`check_memory` refuses a
+from them (every buffer full: an upper bound). A run continued from period
+P0 (``first_period``) also holds the parent's P0 rows that its per-period
+arrays span (the kernels index them by absolute period), the parent's final
+state it started from, and that state again as the Dataset's ``start_*``. :func:`check_memory` refuses a
 scene whose estimate exceeds the limit, naming the parameters that size the
 largest parts.
 
@@ -65,13 +68,14 @@ def _capacities(scene: Scene) -> tuple[int, int]:
             o.impacts_per_period * recorded if o.impacts else 0)
 
 
-def _sizing(scene: Scene) -> dict[str, str]:
+def _sizing(scene: Scene, first_period: int = 0) -> dict[str, str]:
     """The parameters that size each recording, with their values, for messages."""
     g, integ, o = scene.grains, scene.integration, scene.observables
     recorded = f"{recorded_periods(scene)} recorded periods (integration.periods - .transient_periods)"
+    continued = f" after the {first_period} periods of the run continued from" if first_period else ""
     return {
         "grain and contact state": f"grains.N = {g.N}",
-        "per-period records": f"integration.periods = {integ.periods}",
+        "per-period records": f"integration.periods = {integ.periods}{continued}",
         "episodes": f"observables.episodes_per_period = {o.episodes_per_period} x {recorded}",
         "impacts": f"observables.impacts_per_period = {o.impacts_per_period} x {recorded}",
         "trajectory": (f"{trajectory_rows(scene)} samples of grains.N = {g.N} grains "
@@ -80,16 +84,23 @@ def _sizing(scene: Scene) -> dict[str, str]:
     }
 
 
-def kernel_parts(scene: Scene) -> dict[str, int]:
-    """Bytes of the arrays of :func:`granpipe.simulate.allocate`, by recording
-    (tests/test_resources.py holds the two together)."""
+def _kernel_state_values(n: int) -> int:
+    """Values of one L.KernelState of n grains (x, v, a, contacts, detectors, scalars, counters)."""
+    return 3 * n + (n + 1) * L.NCS + 2 * L.NPS + L.NKS + L.NSC
+
+
+def kernel_parts(scene: Scene, first_period: int = 0) -> dict[str, int]:
+    """Bytes of the arrays of :func:`granpipe.simulate.allocate`, by recording, for
+    a run that starts at ``first_period`` (a continued run: the state it started
+    from is kept beside the state it advances; tests/test_resources.py holds the two together)."""
     n, periods = scene.grains.N, scene.integration.periods
     episodes, impacts = _capacities(scene)
-    state = (L.NPARAM + 3 * n + (n + 1) * L.NCS + L.NKS + 2 * L.NPS + L.NSC
-             + 2 * len(scene.observables.trajectory_windows) + L.NRC + L.NFT)
+    origin = _kernel_state_values(n) if first_period else 0
+    state = (L.NPARAM + _kernel_state_values(n) + origin + 2 * len(scene.observables.trajectory_windows)
+             + L.NRC + L.NFT)
     return {
         "grain and contact state": state * FLOAT,
-        "per-period records": periods * L.NPA * FLOAT,
+        "per-period records": (first_period + periods) * L.NPA * FLOAT,
         "episodes": episodes * L.NEP * FLOAT,
         "impacts": impacts * L.NPK * FLOAT,
         "trajectory": trajectory_rows(scene) * L.trajectory_columns(n) * FLOAT,
@@ -105,9 +116,10 @@ _WALL_COORDINATE = 2 * 5 * INT32                # "left", "right" as <U5
 
 
 def dataset_parts(scene: Scene, episodes: int | None = None, impacts: int | None = None,
-                  samples: int | None = None) -> dict[str, int]:
+                  samples: int | None = None, first_period: int = 0) -> dict[str, int]:
     """Bytes of the Dataset of a run that recorded ``episodes``, ``impacts``
-    and trajectory ``samples`` (default: as many as the buffers hold), by recording."""
+    and trajectory ``samples`` (default: as many as the buffers hold), by
+    recording; a continued run (``first_period`` > 0) also stores its start state."""
     n, periods, o = scene.grains.N, scene.integration.periods, scene.observables
     full_episodes, full_impacts = _capacities(scene)
     episodes = full_episodes if episodes is None else episodes
@@ -115,7 +127,8 @@ def dataset_parts(scene: Scene, episodes: int | None = None, impacts: int | None
     samples = trajectory_rows(scene) if samples is None else samples
     return {
         # the grain, wall and contact coordinates, and the final state (restart.py)
-        "grain and contact state": n * FLOAT + _WALL_COORDINATE + (n + 1) * FLOAT + state_nbytes(n),
+        "grain and contact state": (n * FLOAT + _WALL_COORDINATE + (n + 1) * FLOAT + state_nbytes(n)
+                                    + (state_nbytes(n) if first_period else 0)),
         "per-period records": periods * (FLOAT + (_PER_PERIOD_ENERGY if o.energy else 0)
                                          + (_PER_PERIOD_IMPACTS if o.impacts else 0)),
         "episodes": episodes * _PER_EPISODE if o.episodes else 0,
@@ -140,8 +153,10 @@ class MemoryEstimate:
         return {name: self.kernel[name] + self.dataset[name] for name in self.kernel}
 
 
-def estimate_memory(scene: Scene) -> MemoryEstimate:
-    return MemoryEstimate(kernel_parts(scene), dataset_parts(scene), _sizing(scene))
+def estimate_memory(scene: Scene, first_period: int = 0) -> MemoryEstimate:
+    """The estimate of a run of ``scene``; ``first_period``: where the run it continues ended."""
+    return MemoryEstimate(kernel_parts(scene, first_period), dataset_parts(scene, first_period=first_period),
+                          _sizing(scene, first_period))
 
 
 def _read_int(path: Path) -> int | None:
@@ -218,10 +233,11 @@ def memory_limit_bytes(environ: Mapping[str, str] = os.environ) -> tuple[int | N
         f"{AVAILABLE_FRACTION:g} of the {available / MB:.0f} MB available"
 
 
-def check_memory(scene: Scene, limit_bytes: int | None = None) -> MemoryEstimate:
+def check_memory(scene: Scene, limit_bytes: int | None = None, first_period: int = 0) -> MemoryEstimate:
     """Refuse (ResourceError) a scene whose estimated memory exceeds the
-    limit: ``limit_bytes``, else :func:`memory_limit_bytes`. Returns the estimate."""
-    estimate = estimate_memory(scene)
+    limit: ``limit_bytes``, else :func:`memory_limit_bytes`; ``first_period``
+    as for :func:`estimate_memory`. Returns the estimate."""
+    estimate = estimate_memory(scene, first_period)
     if limit_bytes is None:
         limit_bytes, source = memory_limit_bytes()
         if limit_bytes is None:
