@@ -79,7 +79,7 @@ def test_an_included_fragment_lands_in_the_rendered_caption(tmp_path, monkeypatc
 
     caption = (REPO / "workflow" / "report" / "fig3_phase.rst").read_text()
     rendered = Environment(trim_blocks=True, lstrip_blocks=True).from_string(caption).render(snakemake=Snakemake)
-    body = publish_parts(rendered, writer_name="html")["body"]
+    body = publish_parts(rendered, writer="html")["body"]
     assert "(0.912 +- 0.0031)" in body and "System Message" not in body
 
 
