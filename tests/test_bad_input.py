@@ -234,6 +234,54 @@ TABLE: dict[str, Bad] = {
     "section false": Bad({"integration": False}, None, "integration", "must be a mapping"),
     "non-string key": Bad({"grains": {1: 2, "N": 3}}, None, "grains.1", "allowed:"),
     "either-or both null": Bad({"tube": {"phi": None}}, None, "tube", "exactly one of phi and length_m"),
+    # --- counts, bounded at parse time by granpipe.resources and the config's limits (issue 21) ---
+    "replicas beyond the runs limit": Bad(None, None, "studies.coexistence.replicas", "replicas in [1, 55554]",
+                                          (("studies", "coexistence", "replicas"), 100_000)),
+    "runs limit below one replica": Bad(None, None, "studies.coexistence.replicas", "not even one replica fits",
+                                        (("limits",), {"runs_per_study": 10})),
+    "periods_per_step=1e12": Bad(None, None, "studies.coexistence.continuation.periods_per_step",
+                                 "integer in [1, 10000000]",
+                                 (("studies", "coexistence", "continuation", "periods_per_step"), 10**12)),
+    "periods_per_step beyond memory": Bad(None, None, "studies.coexistence.continuation.periods_per_step",
+                                          "0.5 of resources.continuation.mem_mb = 1000",
+                                          (("studies", "coexistence", "continuation", "periods_per_step"),
+                                           5_000_000)),
+    "periods beyond memory": Bad(None, None, "integration.periods", "", (("scene", "integration", "periods"),
+                                                                       1_000_000),
+                                 ("(scene, observables): the run at", "0.5 of resources.simulate.mem_mb = 1000")),
+    "ladder bootstrap=1e9": Bad(None, None, "accuracy.steady_state.bootstrap", "integer in [1, 100000]",
+                                (("accuracy", "steady_state", "bootstrap"), 10**9)),
+    "ladder replicas=1e9": Bad(None, None, "accuracy.steady_state.replicas", "integer in [1, 1000000]",
+                               (("accuracy", "steady_state", "replicas"), 10**9)),
+    "ladder replicas beyond the runs limit": Bad(None, None, "accuracy.steady_state.replicas",
+                                                 "more than limits.runs_per_study = 1000000",
+                                                 (("accuracy", "steady_state", "replicas"), 500_000)),
+    "ladder periods=1e12": Bad(None, None, "accuracy.steady_state.periods", "integer in [1, 10000000]",
+                               (("accuracy", "steady_state", "periods"), 10**12)),
+    "ladder verlet periods=1e8": Bad(None, None, "accuracy.steady_state.verlet_periods",
+                                     "integer in [1, 10000000]",
+                                     (("accuracy", "steady_state", "verlet_periods"), 10**8)),
+    "ladder periods beyond memory": Bad(None, None, "accuracy.steady_state.periods", "",
+                                        (("accuracy", "steady_state", "periods"), 5_000_000),
+                                        ("accuracy.steady_state.periods", "0.5 of resources.accuracy.mem_mb")),
+    "ladder dt=1e-300": Bad(None, None, "accuracy.collisions.dt_s[0]", "[1e-15, 1]",
+                            (("accuracy", "collisions", "dt_s"), [1.0e-300])),
+    "ladder dt beyond the step guard": Bad(None, None, "accuracy.steady_state.dt_s[0]", "to resolve the shortest",
+                                           (("accuracy", "steady_state", "dt_s"), [1.0e-5])),
+    "ladder contact_steps=4": Bad(None, None, "accuracy.collisions.contact_steps[0]", "integer in [8, 1000000]",
+                                  (("accuracy", "collisions", "contact_steps"), [4])),
+    "ladder reference=1e7": Bad(None, None, "accuracy.steady_state.reference_contact_steps",
+                                "integer in [8, 1000000]",
+                                (("accuracy", "steady_state", "reference_contact_steps"), 10**7)),
+    "switch samples beyond capacity": Bad(None, None, "animations.switch.trajectory_interval_s",
+                                          "observables.trajectory_capacity = 2000000",
+                                          (("animations", "switch", "trajectory_interval_s"), 1.0e-9)),
+    "clip frames beyond the limit": Bad(None, None, "", "", (("animations",), {
+        "states": {"study": "fig2_positions", "periods": [38, 40]},
+        "switch": {"study": "coexistence", "periods_before": 20, "periods_after": 20,
+                   "trajectory_interval_s": 2.0e-4},
+        "speed": 1.0e-3, "fps": 50, "size": [320, 180]}),
+        ("animations.switch.periods_before + periods_after", "more than 1000000")),
 }
 TABLE_IDS = list(TABLE)
 
@@ -374,6 +422,53 @@ def dataclass_replace(obj, **changes):
     import dataclasses
 
     return dataclasses.replace(obj, **changes)
+
+
+# --- counts through the API: Fig. 8's ladders and a clip's frames (issue 21) -------
+
+LADDER_CASES = [c for c in TABLE_IDS if TABLE[c].workflow and TABLE[c].workflow[0][0] == "accuracy"
+                and TABLE[c].workflow_expect is None]
+
+
+@pytest.mark.parametrize("case", LADDER_CASES)
+def test_accuracy_api_rejects_before_any_run(case, monkeypatch):
+    """Each ladder function, and both at once, refuse the config's bad counts by
+    the same key (less the config's section) before a single run."""
+    from granpipe import accuracy
+
+    def no_run(*args, **kwargs):
+        raise AssertionError("a run started before the ladder was checked")
+
+    monkeypatch.setattr(accuracy, "simulate", no_run)
+    monkeypatch.setattr(accuracy, "collide", no_run)
+    bad = TABLE[case]
+    (_, ladder, name), value = bad.workflow
+    ladders = copy.deepcopy(_smoke_config()["accuracy"])
+    ladders[ladder][name] = value
+    one = accuracy.collision_ladder if ladder == "collisions" else accuracy.steady_state_ladder
+    for call in (lambda: one(**ladders[ladder]), lambda: accuracy.accuracy_cost(**ladders)):
+        with pytest.raises(SceneError) as err:
+            call()
+        _expect(f"accuracy.{err.value}", bad)
+
+
+def test_clip_frames_are_counted_before_any_is_planned():
+    """granpipe animate's plan: 9 periods at 1e-3 periods/s and 120 fps are 1.08e6 frames."""
+    from granpipe import animation
+
+    ds = simulate_short_trajectory()
+    with pytest.raises(animation.AnimationError, match="gives 1080000 frames, more than 1000000"):
+        animation.plan_frames(ds, (0, 9), speed=1.0e-3, fps=120)
+    assert animation.plan_frames(ds, (0, 9), speed=1.0e-2, fps=120).n_frames == 108_000
+
+
+def simulate_short_trajectory():
+    from granpipe.simulate import simulate
+
+    scene = Scene.from_dict({"grains": {"N": 2}, "integration": {"periods": 10},
+                             "observables": {"trajectory_windows": [[0, 10]], "trajectory_interval_s": 1.0e-3,
+                                             "impacts": False, "episodes": False}})
+    return simulate(scene, progress=False)
 
 
 # --- CLI ------------------------------------------------------------------------

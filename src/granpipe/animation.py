@@ -65,6 +65,9 @@ DEFAULT_SIZE_PX = (960, 540)
 """Also the size the layout is drawn for at 100 dpi; other sizes scale the
 dpi, so that text keeps its share of the frame."""
 MIN_FRAMES = 2
+MAX_FRAMES = 1_000_000
+"""The most frames of a clip: each is drawn and encoded on its own (milliseconds
+apiece), so a million is hours of work and most likely a speed typed wrong."""
 
 GRAIN_COLOUR = "#3b75af"
 WALL_COLOUR = "#555555"
@@ -144,6 +147,11 @@ def _check_window(ds: xr.Dataset, window) -> tuple[float, float]:
     return first, last
 
 
+def frame_count(first: float, last: float, speed: float, fps: float) -> int:
+    """Frames of a clip of periods [first, last] at ``speed`` periods per second of video."""
+    return round((last - first) / speed * fps)
+
+
 def plan_frames(ds: xr.Dataset, window=None, speed: float = 1.0, fps: float = 30.0) -> FramePlan:
     """Frame times of an animation of ``window`` ([first, last] periods, the
     run's last recorded stretch if None) at ``speed`` drive periods per
@@ -153,7 +161,11 @@ def plan_frames(ds: xr.Dataset, window=None, speed: float = 1.0, fps: float = 30
     first, last = _check_window(ds, window)
     speed = _check_range("speed", speed, *SPEED_RANGE_PERIODS_PER_S, "drive periods per second of video")
     fps = _check_range("fps", fps, *FPS_RANGE, "frames per second")
-    n_frames = round((last - first) / speed * fps)
+    n_frames = frame_count(first, last, speed, fps)
+    if n_frames > MAX_FRAMES:
+        raise AnimationError(f"window ({first:g}, {last:g}) at speed = {speed:g} periods/s and fps = {fps:g} "
+                             f"gives {n_frames} frames, more than {MAX_FRAMES} (a shorter window, a higher "
+                             f"speed or a lower fps)")
     if n_frames < MIN_FRAMES:
         raise AnimationError(f"window ({first:g}, {last:g}) at speed = {speed:g} periods/s and fps = {fps:g} "
                              f"gives {n_frames} frames; at least {MIN_FRAMES} are needed (a longer window, "

@@ -172,6 +172,13 @@ properties:
         description: >-
           the most points a study may have (default 100000,
           granpipe.workflow.config.POINTS_PER_STUDY_LIMIT)
+      runs_per_study:
+        type: integer
+        minimum: 1
+        description: >-
+          the most runs a study may make: points x replicas, and its sweeps'
+          steps with their seeds; Fig. 8's ladders count as one (default
+          1000000, granpipe.workflow.config.RUNS_PER_STUDY_LIMIT)
   accuracy:
     description: >-
       Fig. 8's ladders (granpipe.accuracy.accuracy_cost), each key an argument

@@ -22,6 +22,7 @@ results/animations/switch.json               the switch chosen, and how the
 
 from __future__ import annotations
 
+import math
 from typing import Mapping
 
 from granpipe.workflow.config import ConfigError
@@ -49,7 +50,8 @@ def targets(plan: Plan, animations: Mapping | None) -> list[str]:
 
 
 def check_animations(config: Mapping, plan: Plan) -> None:
-    """The studies exist and the states' window lies in what their study records."""
+    """The studies exist, the states' window lies in what their study records,
+    and no clip needs more frames or trajectory samples than allowed (counted)."""
     animations = config.get("animations")
     if not animations:
         return
@@ -65,3 +67,33 @@ def check_animations(config: Mapping, plan: Plan) -> None:
         raise ConfigError(f"animations.states.periods = [{first:g}, {last:g}]: must lie inside a "
                           f"trajectory window of studies.{study}.observables.trajectory_windows "
                           f"({recorded or 'none recorded'}), with first < last")
+    check_clip_counts(animations, plan)
+
+
+def check_clip_counts(animations: Mapping, plan: Plan) -> None:
+    """Frames of each clip within granpipe.animation.MAX_FRAMES, and the switch's
+    re-simulated window within its scene's observables.trajectory_capacity."""
+    from granpipe.animation import MAX_FRAMES, frame_count
+
+    speed, fps = animations["speed"], animations["fps"]
+    first, last = animations["states"]["periods"]
+    switch = animations["switch"]
+    points = plan.study_points[switch["study"]]
+    # the clip is cut to the run (granpipe.clips.clip_window) and widened to whole periods
+    length = min(switch["periods_before"] + switch["periods_after"],
+                 max(plan.scenes[p]["integration"]["periods"] for p in points))
+    for where, periods in (("animations.states.periods", last - first),
+                           ("animations.switch.periods_before + periods_after", length)):
+        frames = frame_count(0.0, periods, speed, fps)
+        if frames > MAX_FRAMES:
+            raise ConfigError(f"{where}: {periods:g} periods at speed = {speed:g} periods/s and fps = {fps:g} "
+                              f"make {frames} frames, more than {MAX_FRAMES} (granpipe.animation.MAX_FRAMES)")
+    interval = switch["trajectory_interval_s"]
+    for point in points:
+        capacity = plan.scenes[point]["observables"]["trajectory_capacity"]
+        samples = (math.ceil(length) + 1) / point.f / interval + 2
+        if samples > capacity:
+            raise ConfigError(
+                f"animations.switch.trajectory_interval_s = {interval:g}: a clip of {length:g} periods at "
+                f"f = {point.f:g} Hz needs {samples:.6g} samples, more than the scene's "
+                f"observables.trajectory_capacity = {capacity} (studies.{switch['study']})")

@@ -21,6 +21,13 @@ Making a point's scene costs about 0.3 ms at parse time, so the limit keeps
 every ``snakemake`` call (and every cluster job's parse) under a minute; a
 larger study is most likely a step typed wrong. The config may raise it."""
 
+RUNS_PER_STUDY_LIMIT = 1_000_000
+"""Default of ``limits.runs_per_study``: the most runs a study may make (its
+points times its replicas, and its sweeps' steps with their seeds; Fig. 8's
+ladders count as one study). The workflow lists every run's file name while it
+builds the job graph, and a run takes 0.1 s to minutes: a million is days of
+work, most likely a count typed wrong. The config may raise it."""
+
 VALUE_DECIMALS = 6
 """Axis values are rounded to 1e-6, so that a range and a listed number that
 mean the same Gamma name the same point."""
@@ -56,6 +63,10 @@ def validate_schema(config: Mapping[str, Any], schema_path: str | Path) -> None:
 
 def points_per_study_limit(config: Mapping[str, Any]) -> int:
     return int((config.get("limits") or {}).get("points_per_study", POINTS_PER_STUDY_LIMIT))
+
+
+def runs_per_study_limit(config: Mapping[str, Any]) -> int:
+    return int((config.get("limits") or {}).get("runs_per_study", RUNS_PER_STUDY_LIMIT))
 
 
 def is_finite_number(value: float) -> bool:

@@ -202,6 +202,9 @@ class Plan:
                 raise ConfigError(f"studies.{name}.continuation: only the studies whose states are "
                                   f"tabulated have sweeps ({', '.join(STATES_STUDIES)})")
             check_step_windows(settings, key("studies", name, "continuation"))
+        from granpipe.workflow.limits import check_counts
+
+        check_counts(config, points_of, scenes)
         return cls(points_of, scenes, config["batching"]["Gamma_bin_width"], replicas, counts, continuations)
 
     def batch_of(self, point: Point) -> tuple[str, str]:
