@@ -518,3 +518,45 @@ def test_killed_job_leaves_no_output_and_only_it_reruns(how, tmp_path):
     replan = work.snakemake("--dry-run", target)
     assert "simulate" in replan.stdout + replan.stderr, output
     assert "Nothing to be done" not in replan.stdout + replan.stderr
+
+
+def _file_size_limited(limit_bytes: int):
+    """For subprocess.run's preexec_fn: writes past limit_bytes fail with EFBIG
+    (SIGXFSZ ignored, as a full file system fails them with ENOSPC)."""
+    import resource
+    import signal
+
+    def limit():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit_bytes, resource.RLIM_INFINITY))
+
+    return limit
+
+
+def test_a_write_past_a_file_size_limit_names_the_file_leaves_nothing_and_the_next_run_completes(ran):
+    """Batch b020 again (Fig. 4's point, a 1e-6 s trajectory: its run file is
+    ~0.5 MB) under a 200 kB file-size limit: the job fails naming the file it
+    could not write, no partial or temporary file is left under results/, and
+    the next run with room makes the batch."""
+    target = REAL_TARGETS[1].replace("summaries", "runs")
+    store = ran.root / "results" / "store"
+    # once with room, so that numba's cache in this copy holds the kernels (its own
+    # save would fail first: a traceback of numba's, left alone here); without the
+    # store, else the job takes the run from there and writes nothing
+    shutil.rmtree(store)
+    ran.snakemake("--forcerun", target, "--", target)
+    made = open_dataset(ran.root / target / RUN)
+    shutil.rmtree(store)
+    command = [sys.executable, "-m", "snakemake", "--cores", "1", "--forcerun", target, "--", target]
+    proc = subprocess.run(command, cwd=ran.root, env=ran.env(), capture_output=True, text=True,
+                          preexec_fn=_file_size_limited(200_000), timeout=600)
+    log = (ran.root / "results" / "logs" / "simulate" / "f50_N5_phi0.5" / "b020.log").read_text()
+    assert proc.returncode != 0, proc.stderr[-3000:]
+    assert "cannot be written" in log and "ulimit -f" in log and ".nc: cannot be written" in log, log[-3000:]
+    results = ran.root / "results"
+    assert not list(results.glob("**/.*.tmp")), list(results.glob("**/.*.tmp"))
+    for path in results.glob("**/*.nc"):   # every file that is there is whole
+        open_dataset(path)
+    ran.snakemake(target)
+    again = open_dataset(ran.root / target / RUN)
+    assert again.sizes["time"] > 10_000 and again["x"].equals(made["x"])

@@ -25,7 +25,7 @@ import numpy as np
 import xarray as xr
 
 from granpipe import __version__
-from granpipe.tempfiles import temporary_path
+from granpipe.tempfiles import temporary_path, write_error
 
 
 @dataclass(frozen=True)
@@ -253,6 +253,9 @@ def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
     try:
         ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=encoding)
         os.replace(tmp, path)
+    except (OSError, RuntimeError) as err:   # netCDF says "HDF error" for a full disk
+        Path(tmp).unlink(missing_ok=True)
+        raise write_error(path, err) from err
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

@@ -42,7 +42,7 @@ from granpipe import run_states
 from granpipe.analysis import answer
 from granpipe.analysis.phase import WALLS
 from granpipe.analysis.sweep import final_state_view
-from granpipe.tempfiles import temporary_path
+from granpipe.tempfiles import temporary_path, write_error
 
 ROMAN = ("0", "I", "II", "III", "IV", "V", "VI", "VII", "VIII", "IX", "X")
 
@@ -70,6 +70,9 @@ def write_text(path: str | Path, text: str) -> Path:
     try:
         tmp.write_text(text, encoding="utf-8")
         os.replace(tmp, path)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        raise write_error(path, err) from err
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise

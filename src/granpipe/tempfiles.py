@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import os
 import re
+import resource
+import shutil
 import socket
 import time
 import uuid
@@ -48,6 +50,28 @@ def host_name() -> str:
 def temporary_path(path: Path) -> Path:
     """A fresh temporary name beside path, naming this host and process."""
     return path.parent / f".{path.name}.{host_name()}.{os.getpid()}.{uuid.uuid4().hex[:12]}.tmp"
+
+
+class WriteError(OSError):
+    """Writing a result failed (a full file system, a file-size limit, ...); the
+    message names the file, and no partial file is left."""
+
+
+def write_error(path: Path, err: BaseException) -> WriteError:
+    """The error of a failed atomic write to ``path``, saying what may have caused it:
+    netCDF's own message for a full disk is just "HDF error"."""
+    reason = err.strerror if isinstance(err, OSError) and err.strerror else str(err) or type(err).__name__
+    hints = []
+    try:
+        hints.append(f"{shutil.disk_usage(path.parent).free / 1e6:.6g} MB free on its file system")
+    except OSError:
+        pass
+    limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+    if limit != resource.RLIM_INFINITY:
+        hints.append(f"a file-size limit of {limit} bytes (ulimit -f)")
+    found = f" ({'; '.join(hints)})" if hints else ""
+    return WriteError(f"{path}: cannot be written: {reason}{found}; nothing was left there, "
+                      f"and a run with space writes it")
 
 
 def writer_of(tmp: Path) -> tuple[str, int] | None:
