@@ -33,7 +33,7 @@ Two ladders, each a pure function returning a Dataset (variables registered in
 The ladders' settings have no defaults here: they are the workflow config's
 ``accuracy`` section (config/config.yaml for the study, config/smoke.yaml
 for a CI version of a few seconds), passed on through the rule's ``params:``.
-:func:`check_ladders` refuses, before any run, a setting whose scene
+:func:`granpipe.counts.check_ladders` refuses, before any run, a setting whose scene
 granpipe.scene refuses and counts beyond their limits (runs, resamples); the
 workflow calls it at parse time, :func:`accuracy_cost` before it starts.
 
@@ -74,16 +74,12 @@ import xarray as xr
 from granpipe.analysis import summarize_run
 from granpipe.analysis.phase import circular_mean_phase
 from granpipe.analysis.states import Outcome, label_order, run_outcome
-from granpipe.collide import collide, collision_scene
+from granpipe.collide import collide
+from granpipe.counts import check_collision_ladder, check_ladders, steady_state_runs, steady_state_scenes
 from granpipe.datasets import make_dataset
-from granpipe.scene import Scene, SceneError, integer
+from granpipe.scene import Scene
 from granpipe.simulate import simulate
 from granpipe.starts import replica_scene
-from granpipe.workflow.config import RUNS_PER_STUDY_LIMIT
-
-BOOTSTRAP_MAX = 100_000
-"""The most bootstrap resamples: each one evaluates every setting's errors
-again in Python; a 95 % interval needs thousands (the study takes 500)."""
 
 
 def _settings(dt_s: Sequence[float], contact_steps: Sequence[int]) -> list[tuple[str, dict]]:
@@ -217,7 +213,7 @@ def steady_state_ladder(*, Gamma: float, N: int, phi: float, frequency_Hz: float
     first ``verlet_replicas`` of them for ``verlet_periods``. ``bootstrap``
     resamples give the 95 % intervals. Returns dim steady_setting; the
     attributes name the point and the reference. Refused (SceneError) before
-    any run where :func:`steady_state_scenes` or :func:`steady_state_runs` refuse.
+    any run where granpipe.counts.steady_state_scenes or .steady_state_runs refuse.
     """
     arguments = dict(Gamma=Gamma, N=N, phi=phi, frequency_Hz=frequency_Hz, periods=periods,
                      transient_periods=transient_periods, replicas=replicas, contact_steps=contact_steps,
@@ -271,81 +267,6 @@ def steady_state_ladder(*, Gamma: float, N: int, phi: float, frequency_Hz: float
              "reference_wall_clock_s": ref_wall,
              "reference_fractions": _fractions(reference, labels).tolist()}
     return make_dataset(data, coords, attrs)
-
-
-def _scene_of(where: str, value: object, make) -> Scene:
-    """make(), or a SceneError naming ``where`` (a ladder's key) and its value."""
-    try:
-        return make()
-    except SceneError as err:
-        raise SceneError(f"{where} = {value!r}: its scene is refused: {err}") from None
-
-
-def steady_state_scenes(steady_state: Mapping[str, object]) -> dict[str, Scene]:
-    """{the ladder key that makes it: scene} of every steady-state run (replica 0's
-    start; the other replicas differ only in where they start)."""
-    ss = steady_state
-    base = _scene_of("steady_state", {k: ss[k] for k in ("Gamma", "N", "phi", "frequency_Hz")},
-                     lambda: Scene.from_dict({"grains": {"N": ss["N"]}, "tube": {"phi": ss["phi"]},
-                                              "drive": {"Gamma": ss["Gamma"], "frequency_Hz": ss["frequency_Hz"]},
-                                              "observables": {"episodes": False}}))
-    event = {"periods": ss["periods"], "transient_periods": ss["transient_periods"]}
-    verlet = {"periods": ss["verlet_periods"], "transient_periods": ss["verlet_transient_periods"]}
-    runs = {"steady_state.periods": ({"integrator": "event"}, event, ss["periods"]),
-            "steady_state.verlet_periods": ({"integrator": "verlet"}, verlet, ss["verlet_periods"]),
-            "steady_state.reference_contact_steps": (
-                {"integrator": "event", "contact_steps": ss["reference_contact_steps"]}, event,
-                ss["reference_contact_steps"])}
-    for i, k in enumerate(ss["contact_steps"]):
-        runs[f"steady_state.contact_steps[{i}]"] = ({"integrator": "event", "contact_steps": k}, event, k)
-    for i, dt in enumerate(ss["dt_s"]):
-        runs[f"steady_state.dt_s[{i}]"] = ({"integrator": "verlet", "dt_s": dt}, verlet, dt)
-    return {where: _scene_of(where, value, lambda: base.replace(integration={**integ, **periods}))
-            for where, (integ, periods, value) in runs.items()}
-
-
-def check_collision_ladder(collisions: Mapping[str, object]) -> None:
-    """Refuse (SceneError naming the key: ``collisions.dt_s[1] = ...``) a setting
-    whose collision scene granpipe.scene refuses."""
-    for i, dt in enumerate(collisions["dt_s"]):
-        _scene_of(f"collisions.dt_s[{i}]", dt,
-                  lambda: collision_scene("wall", 1.0, integration={"integrator": "verlet", "dt_s": dt}))
-    for i, k in enumerate(collisions["contact_steps"]):
-        _scene_of(f"collisions.contact_steps[{i}]", k,
-                  lambda: collision_scene("wall", 1.0, integration={"integrator": "event", "contact_steps": k}))
-
-
-def steady_state_runs(steady_state: Mapping[str, object], runs_limit: int = RUNS_PER_STUDY_LIMIT) -> int:
-    """Runs of the steady-state ladder, counted; more than ``runs_limit`` runs or
-    more than BOOTSTRAP_MAX resamples are refused (SceneError naming the key)."""
-    ss = steady_state
-    replicas = integer(1, runs_limit).check("steady_state.replicas", ss["replicas"])
-    verlet_replicas = integer(1, runs_limit).check("steady_state.verlet_replicas", ss["verlet_replicas"])
-    integer(1, BOOTSTRAP_MAX).check("steady_state.bootstrap", ss["bootstrap"])
-    runs = replicas * (len(ss["contact_steps"]) + 1) + verlet_replicas * len(ss["dt_s"])
-    if runs > runs_limit:
-        raise SceneError(
-            f"steady_state.replicas = {replicas}: with verlet_replicas = {verlet_replicas}, "
-            f"{len(ss['contact_steps'])} contact_steps and the reference and {len(ss['dt_s'])} dt_s, the "
-            f"ladder makes {runs} runs, more than limits.runs_per_study = {runs_limit}")
-    return runs
-
-
-def check_ladders(collisions: Mapping[str, object], steady_state: Mapping[str, object],
-                  runs_limit: int = RUNS_PER_STUDY_LIMIT) -> dict[str, Scene]:
-    """Both ladders checked before any run: every setting's scene, the counts, and
-    at most ``runs_limit`` runs in all (counted, not listed). Returns the
-    steady-state scenes (:func:`steady_state_scenes`)."""
-    check_collision_ladder(collisions)
-    scenes = steady_state_scenes(steady_state)
-    runs = (len(collisions["dt_s"]) + len(collisions["contact_steps"])) * len(collisions["cases"]) \
-        + steady_state_runs(steady_state, runs_limit)
-    if runs > runs_limit:
-        raise SceneError(
-            f"steady_state.replicas = {steady_state['replicas']}: with verlet_replicas = "
-            f"{steady_state['verlet_replicas']} and the collisions, the ladders make {runs} runs, "
-            f"more than limits.runs_per_study = {runs_limit}")
-    return scenes
 
 
 def accuracy_cost(collisions: Mapping[str, object], steady_state: Mapping[str, object]) -> xr.Dataset:

@@ -47,6 +47,7 @@ import xarray as xr
 
 from granpipe import physics, run_states
 from granpipe.analysis.summary import scene_of
+from granpipe.counts import MAX_FRAMES, frame_count
 from granpipe.progress import Progress
 from granpipe.scene import Scene
 from granpipe.tempfiles import temporary_path
@@ -65,9 +66,6 @@ DEFAULT_SIZE_PX = (960, 540)
 """Also the size the layout is drawn for at 100 dpi; other sizes scale the
 dpi, so that text keeps its share of the frame."""
 MIN_FRAMES = 2
-MAX_FRAMES = 1_000_000
-"""The most frames of a clip: each is drawn and encoded on its own (milliseconds
-apiece), so a million is hours of work and most likely a speed typed wrong."""
 
 GRAIN_COLOUR = "#3b75af"
 WALL_COLOUR = "#555555"
@@ -145,11 +143,6 @@ def _check_window(ds: xr.Dataset, window) -> tuple[float, float]:
         raise AnimationError(f"window = ({first:g}, {last:g}) periods: outside the recorded trajectory "
                              f"(recorded: {recorded} periods); {_trajectory_hint(first, last)}")
     return first, last
-
-
-def frame_count(first: float, last: float, speed: float, fps: float) -> int:
-    """Frames of a clip of periods [first, last] at ``speed`` periods per second of video."""
-    return round((last - first) / speed * fps)
 
 
 def plan_frames(ds: xr.Dataset, window=None, speed: float = 1.0, fps: float = 30.0) -> FramePlan:

@@ -26,8 +26,6 @@ from dataclasses import asdict, dataclass
 
 from granpipe import physics
 from granpipe.scene import Contact, Scene, SceneError
-from granpipe.simulate import run_kernel
-from granpipe.kernels import layout as L
 
 SLOW_DRIVE_HZ = 0.1
 PARTNERS = ("wall", "grain")
@@ -118,6 +116,10 @@ def collide(partner: str = "wall", speed_m_s: float = 1.0, wall_speed_m_s: float
     ``switch_width_m_s`` is the width of the ramp of eta [m/s]; the default 0 is
     the paper's exact law, the one the closed forms hold for (module docstring).
     """
+    # here, not at the top: collision_scene serves the workflow's parse step (granpipe.counts)
+    from granpipe.kernels import layout as L
+    from granpipe.simulate import run_kernel
+
     scene = collision_scene(partner, speed_m_s, wall_speed_m_s, integration, grains, eta_sep,
                             switch_width_m_s)
     run, wall_s = run_kernel(scene, progress=False)

@@ -71,9 +71,9 @@ def check_animations(config: Mapping, plan: Plan) -> None:
 
 
 def check_clip_counts(animations: Mapping, plan: Plan) -> None:
-    """Frames of each clip within granpipe.animation.MAX_FRAMES, and the switch's
+    """Frames of each clip within granpipe.counts.MAX_FRAMES, and the switch's
     re-simulated window within its scene's observables.trajectory_capacity."""
-    from granpipe.animation import MAX_FRAMES, frame_count
+    from granpipe.counts import MAX_FRAMES, frame_count
 
     speed, fps = animations["speed"], animations["fps"]
     first, last = animations["states"]["periods"]
@@ -87,7 +87,7 @@ def check_clip_counts(animations: Mapping, plan: Plan) -> None:
         frames = frame_count(0.0, periods, speed, fps)
         if frames > MAX_FRAMES:
             raise ConfigError(f"{where}: {periods:g} periods at speed = {speed:g} periods/s and fps = {fps:g} "
-                              f"make {frames} frames, more than {MAX_FRAMES} (granpipe.animation.MAX_FRAMES)")
+                              f"make {frames} frames, more than {MAX_FRAMES} (granpipe.counts.MAX_FRAMES)")
     interval = switch["trajectory_interval_s"]
     for point in points:
         capacity = plan.scenes[point]["observables"]["trajectory_capacity"]

@@ -204,7 +204,7 @@ class Plan:
             check_step_windows(settings, key("studies", name, "continuation"))
         from granpipe.workflow.limits import check_counts
 
-        check_counts(config, points_of, scenes)
+        check_counts(config, points_of)
         return cls(points_of, scenes, config["batching"]["Gamma_bin_width"], replicas, counts, continuations)
 
     def batch_of(self, point: Point) -> tuple[str, str]:
