@@ -131,32 +131,24 @@ def test_first_periods_converge_and_follow_the_reference():
     assert np.abs(ev.x.values[:n] - ref.x.values[:n]).max() < 2e-5
 
 
-@pytest.mark.slow
-def test_statistics_agree_with_the_reference():
-    """Gamma = 35 (complete resonance, locked): over 100 periods after 100 of
-    transient the impact count per period, the mean phase of the largest impact
-    (within its statistical error) and the mean energy agree with the
-    fixed-step reference."""
-    base = Scene.from_dict({"drive": {"Gamma": 35.0},
-                            "integration": {"integrator": "verlet", "periods": 200,
-                                            "transient_periods": 100}})
-    ref = simulate(base, progress=False)
-    ev = simulate(base.replace(integration={"integrator": "event"}), progress=False)
-    for ds in (ref, ev):
-        ds.attrs["mode"] = np.bincount(ds.impact_count.values[100:].ravel()).argmax()
-    assert ref.attrs["mode"] == ev.attrs["mode"]
+def _window_statistics_agree(ref, ev, start: int, periods: int = 100) -> None:
+    """Over ``periods`` periods from ``start`` (a locked state) the impact count per
+    period, the mean phase of the largest impact (within its statistical error)
+    and the mean energy agree with the fixed-step reference."""
+    window = slice(start, start + periods)
+    modes = [np.bincount(ds.impact_count.values[window].ravel()).argmax() for ds in (ref, ev)]
+    assert modes[0] == modes[1]
     # The motion wanders chaotically within the locked state (phase spread ~0.04
     # per period, correlated over periods): compare the means against their
     # standard errors from 10 blocks of 10 periods, at three combined errors.
     def mean_and_error(ds):
-        blocks = ds.largest_impact_phase.values[100:].reshape(10, 10, 2).mean(axis=1)
+        blocks = ds.largest_impact_phase.values[window].reshape(10, periods // 10, 2).mean(axis=1)
         return blocks.mean(axis=0), blocks.std(axis=0, ddof=1) / np.sqrt(10)
     (phase_ref, err_ref), (phase_ev, err_ev) = mean_and_error(ref), mean_and_error(ev)
     assert (np.abs(phase_ev - phase_ref) < 3 * np.hypot(err_ref, err_ev)).all()
-    e_ref = ref.kinetic_energy.values[100:].mean()
-    e_ev = ev.kinetic_energy.values[100:].mean()
+    e_ref = ref.kinetic_energy.values[window].mean()
+    e_ev = ev.kinetic_energy.values[window].mean()
     assert abs(e_ev / e_ref - 1) < 0.01
-
 
 
 def _count_histogram(ds, start: int, end: int, wall: int, bins: int = 10) -> np.ndarray:
@@ -192,7 +184,9 @@ def test_vibrated_run_statistics_agree_with_the_reference(gamma, locked):
     * a disordered run (Gamma = 15): the impact count histograms over periods
       500-1000 within a total-variation distance of 0.15 (two samples of 500
       correlated periods over ~5 counts differ by ~0.05-0.1 from sampling
-      alone), and the same mode.
+      alone), and the same mode;
+    * at Gamma = 35 also the statistics of periods 500-600 (_window_statistics_agree;
+      measured: energy within 0.67 %, phases within 0.21 of three standard errors).
     """
     from granpipe.analysis import summarize_run
 
@@ -201,6 +195,8 @@ def test_vibrated_run_statistics_agree_with_the_reference(gamma, locked):
                                             "transient_periods": 500}})
     runs = {"verlet": simulate(base, progress=False),
             "event": simulate(base.replace(integration={"integrator": "event"}), progress=False)}
+    if gamma == 35.0:   # complete resonance, locked: the first 100 recorded periods, as statistics
+        _window_statistics_agree(runs["verlet"], runs["event"], 500)
     summaries = {k: summarize_run(ds, window=(500, 1000), energy_window=(900, 1000)) for k, ds in runs.items()}
     if not locked:
         assert summaries["verlet"].mode.item() == summaries["event"].mode.item() == "NRM"
