@@ -871,7 +871,7 @@ def test_workflow_accepts_canonical(case, workflow_outcomes):
 
 @pytest.mark.slow
 def test_workflow_cli_agrees_on_every_cell(workflow_cli_outcomes):
-    """Every cell again through the real `snakemake -n` (68 runs): the same verdicts."""
+    """Every cell again through the real `snakemake -n` (82 runs): the same verdicts."""
     wrong = []
     for name, (code, output) in workflow_cli_outcomes.items():
         kind, case = name.split(": ", 1)
