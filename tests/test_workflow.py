@@ -169,8 +169,13 @@ def ran_template(tmp_path_factory, numba_cache):
 
 
 @pytest.fixture
-def ran(ran_template, tmp_path):
-    return ran_template.copy(tmp_path)
+def ran(ran_template):
+    """A fresh copy of the ran template, always in the same folder: numba keys its
+    cache by the source files' paths, so a copy elsewhere compiled every kernel
+    variant it ran again (about 10 CPU-seconds each)."""
+    root = ran_template.root.parent / "ran-copy"
+    shutil.rmtree(root, ignore_errors=True)
+    return ran_template.copy(root)
 
 
 @pytest.fixture
