@@ -33,6 +33,9 @@ Two ladders, each a pure function returning a Dataset (variables registered in
 The ladders' settings have no defaults here: they are the workflow config's
 ``accuracy`` section (config/config.yaml for the study, config/smoke.yaml
 for a CI version of a few seconds), passed on through the rule's ``params:``.
+:func:`granpipe.counts.check_ladders` refuses, before any run, a setting whose scene
+granpipe.scene refuses and counts beyond their limits (runs, resamples); the
+workflow calls it at parse time, :func:`accuracy_cost` before it starts.
 
 =============================  ==============  =====  =====================================
 variable                       dims            units  meaning
@@ -63,7 +66,7 @@ steady_wall_clock              setting         s      mean wall time of a run
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import asdict, dataclass, fields
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -73,10 +76,12 @@ from granpipe.analysis import summarize_run
 from granpipe.analysis.phase import circular_mean_phase
 from granpipe.analysis.states import Outcome, label_order, run_outcome
 from granpipe.collide import collide
+from granpipe.counts import check_collision_ladder, check_ladders, steady_state_runs, steady_state_scenes
 from granpipe.variables import make_dataset
 from granpipe.scene import Scene
 from granpipe.simulate import simulate
 from granpipe.starts import replica_scene
+
 
 def _settings(dt_s: Sequence[float], contact_steps: Sequence[int]) -> list[tuple[str, dict]]:
     return ([("verlet", {"integrator": "verlet", "dt_s": float(dt)}) for dt in dt_s]
@@ -107,6 +112,7 @@ def collision_ladder(dt_s: Sequence[float], contact_steps: Sequence[int],
     dt_s: Verlet steps [s]; contact_steps: event settings; cases: (partner,
     speed [m/s], wall speed [m/s]). Returns dims (collision_setting, collision_case).
     """
+    check_collision_ladder({"dt_s": dt_s, "contact_steps": contact_steps})
     settings = _settings(dt_s, contact_steps)
     _warm_up(settings)
     shape = (len(settings), len(cases))
@@ -256,7 +262,11 @@ class SteadyStateLadder:
 def steady_state_ladder(ladder: SteadyStateLadder) -> xr.Dataset:
     """Steady-state statistics of each setting over replicas against a fine event run
     (see the module docstring and :class:`SteadyStateLadder`). Returns dim
-    steady_setting; the attributes name the point and the reference."""
+    steady_setting; the attributes name the point and the reference. Refused
+    (SceneError) before any run where granpipe.counts.steady_state_scenes or
+    .steady_state_runs refuse."""
+    steady_state_scenes(asdict(ladder))
+    steady_state_runs(asdict(ladder))
     base = ladder.base_scene()
     settings = _settings(ladder.dt_s, ladder.contact_steps)
     for _, integ in settings[:1] + settings[-1:]:
@@ -303,7 +313,9 @@ def steady_state_ladder(ladder: SteadyStateLadder) -> xr.Dataset:
 def accuracy_cost(collisions: Mapping[str, object], steady_state: Mapping[str, object]) -> xr.Dataset:
     """Both ladders in one Dataset (SPEC Fig. 8): ``collisions`` are the
     keyword arguments of :func:`collision_ladder`, ``steady_state`` the fields of
-    :class:`SteadyStateLadder` (the config's ``accuracy`` section)."""
+    :class:`SteadyStateLadder` (the config's ``accuracy`` section); refused
+    before any run where :func:`check_ladders` refuses them."""
+    check_ladders(collisions, steady_state)
     steady = steady_state_ladder(SteadyStateLadder.from_mapping(steady_state))
     ds = xr.merge([collision_ladder(**collisions), steady], combine_attrs="drop_conflicts")
     ds.attrs["title"] = "granpipe accuracy-cost ladder (SPEC Fig. 8)"

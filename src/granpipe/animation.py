@@ -47,6 +47,7 @@ import xarray as xr
 
 from granpipe import physics, run_states
 from granpipe.analysis.summary import scene_of
+from granpipe.counts import MAX_FRAMES, frame_count
 from granpipe.progress import Progress
 from granpipe.scene import Scene
 from granpipe.tempfiles import temporary_path
@@ -153,7 +154,11 @@ def plan_frames(ds: xr.Dataset, window=None, speed: float = 1.0, fps: float = 30
     first, last = _check_window(ds, window)
     speed = _check_range("speed", speed, *SPEED_RANGE_PERIODS_PER_S, "drive periods per second of video")
     fps = _check_range("fps", fps, *FPS_RANGE, "frames per second")
-    n_frames = round((last - first) / speed * fps)
+    n_frames = frame_count(first, last, speed, fps)
+    if n_frames > MAX_FRAMES:
+        raise AnimationError(f"window ({first:g}, {last:g}) at speed = {speed:g} periods/s and fps = {fps:g} "
+                             f"gives {n_frames} frames, more than {MAX_FRAMES} (a shorter window, a higher "
+                             f"speed or a lower fps)")
     if n_frames < MIN_FRAMES:
         raise AnimationError(f"window ({first:g}, {last:g}) at speed = {speed:g} periods/s and fps = {fps:g} "
                              f"gives {n_frames} frames; at least {MIN_FRAMES} are needed (a longer window, "

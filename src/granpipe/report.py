@@ -46,7 +46,7 @@ from granpipe import run_states
 from granpipe.analysis import answer
 from granpipe.analysis.phase import WALLS
 from granpipe.analysis.sweep import final_state_view
-from granpipe.tempfiles import temporary_path
+from granpipe.tempfiles import temporary_path, write_error
 from granpipe.wording import plural
 
 ROMAN = ("0", "I", "II", "III", "IV", "V", "VI", "VII", "VIII", "IX", "X")
@@ -75,6 +75,9 @@ def write_text(path: str | Path, text: str) -> Path:
     try:
         tmp.write_text(text, encoding="utf-8")
         os.replace(tmp, path)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        raise write_error(path, err) from err
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
