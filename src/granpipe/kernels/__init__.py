@@ -9,11 +9,16 @@ constants the contact law compiles in): any edit compiles afresh, and a
 checkout that leaves the sources as they were finds its cache again. The root is NUMBA_CACHE_DIR where set (the
 workflow sets results/.numba), else the user's cache folder
 ($XDG_CACHE_HOME or ~/.cache)/granpipe/numba; where neither is writable,
-numba's own default applies.
+numba's own default applies. A profiled build (GRANPIPE_KERNEL_PROFILE=1,
+:mod:`granpipe.kernels.probes`) compiles its probes' counter address in, so it
+caches in a folder of its own process and never reaches the shared cache.
 """
 
+import atexit
 import hashlib
 import os
+import shutil
+import tempfile
 from pathlib import Path
 
 from numba.core import config as _numba_config
@@ -43,6 +48,11 @@ def cache_root(environ=os.environ) -> Path:
 
 
 def _use_cache_folder() -> None:
+    if os.environ.get("GRANPIPE_KERNEL_PROFILE", "") == "1":
+        folder = tempfile.mkdtemp(prefix="granpipe-profiled-kernels-")
+        atexit.register(shutil.rmtree, folder, True)
+        _numba_config.CACHE_DIR = folder
+        return
     folder = cache_root() / f"kernels-{sources_digest()}"
     try:
         folder.mkdir(parents=True, exist_ok=True)

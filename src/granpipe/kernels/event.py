@@ -54,6 +54,7 @@ from numba import njit
 
 from granpipe.kernels import NO_REFCOUNT
 from granpipe.kernels import contact as law
+from granpipe.kernels import probes as pr
 from granpipe.kernels import recorders as rec
 from granpipe.kernels.chain import read_chain, read_flags
 from granpipe.kernels.cluster import (
@@ -68,7 +69,10 @@ from granpipe.kernels.layout import (
     RC_STATUS, SC_EVENTS, SC_STEP,
 )
 from granpipe.kernels.locate import EV_END, EV_NONE, EV_RELOAD, EV_START, EV_SWITCH, first_event
-from granpipe.kernels.pairs import no_pairs, open_pair, pair_window, release_pairs
+from granpipe.kernels.pairs import (
+    NO_PAIR_GAP, NO_PAIR_HORIZON, NO_PAIR_NEIGHBOUR_CLOSED, NO_PAIR_NEIGHBOUR_PAIR, NO_PAIR_OVERLAP, no_pairs,
+    open_pair, pair_window, release_pairs,
+)
 from granpipe.kernels.step import new_stages, rk4_step, rkn4_step, step_energy, step_size, take_step
 from granpipe.kernels.walls import ROTATION_MAX, anchor, walls
 
@@ -201,9 +205,11 @@ def _event_periods(fl, k, e, state, recordings, w, pairs, period_from, period_to
             if fl.gravity:
                 x_sum = rec.position_sum(x)
         while t < t_period_end:
+            t_loop = pr.tic()
             recording = t >= k.record_from
             horizon, cf_horizon = _horizons(fl, k, state, pairs, t, t_period_end)
             limit = min(horizon, t_free)
+            t_part = pr.tic()
             if cl.sizes[SZ_STEPPED] == 0 or t_free <= t:
                 # ---- free flight to the next contact among flying grains, exactly ----
                 t_new = max(limit, t)
@@ -215,6 +221,8 @@ def _event_periods(fl, k, e, state, recordings, w, pairs, period_from, period_to
                     per[p, PA_DURATION] += t_new - t
                 fly(k, x, v, w.stages.acc, cl.role, t_new - t)
                 sin_t, cos_t = anchor(t_new, k.omega, fl.wall_motion)
+                pr.count(pr.C_FLIGHTS, 1)
+                t_part = pr.toc(pr.P_FLIGHT, t_part)
             else:
                 # ---- a step of the clusters, retaken to its first event; the rest flies ----
                 t_new, h, event_c, event_kind, event_target, sin1, cos1 = _step_to_first_event(
@@ -224,6 +232,7 @@ def _event_periods(fl, k, e, state, recordings, w, pairs, period_from, period_to
                     state.scalars[KS_TIME] = t_new
                     return recordings.counts[RC_STATUS]
                 sin_t, cos_t = sin1, cos1
+                t_part = pr.tic()
             refresh = t_new == t_free    # the flights' next contact is reached
             if refresh and event_kind == EV_NONE and c_free >= 0:
                 event_c = c_free
@@ -236,9 +245,14 @@ def _event_periods(fl, k, e, state, recordings, w, pairs, period_from, period_to
                 _apply_event(fl, k, e, state, recordings, w, pairs, event_c, event_kind, event_target, t,
                              recording, cf_horizon, off, vw)
                 refresh = True
-            if release_pairs(fl, k, e, state, recordings, pairs, t, p) or refresh:
+                t_part = pr.toc(pr.P_EVENTS, t_part)
+            released = release_pairs(fl, k, e, state, recordings, pairs, t, p)
+            t_part = pr.toc(pr.P_PAIRS_RELEASE, t_part)
+            if released or refresh:
                 _restart(k, e, state, w, pairs, sin_t, cos_t)
+                t_part = pr.toc(pr.P_RESTART, t_part)
                 t_free, c_free = next_contact(k, fl.wall_motion, x, v, cl.role, t, t_period_end)
+                pr.toc(pr.P_NEXT_CONTACT, t_part)
             if fl.trajectory and t >= k.record_from and rec.sample_due(state, t):
                 off, _, _ = walls(sin_t, cos_t, k.amplitude, k.omega)
                 rec.take_sample(t, state, k.x_left0 + off, k.x_right0 + off, w.start.force[0],
@@ -246,6 +260,7 @@ def _event_periods(fl, k, e, state, recordings, w, pairs, period_from, period_to
             if recordings.counts[RC_STATUS] != OK:
                 state.scalars[KS_TIME] = t
                 return recordings.counts[RC_STATUS]
+            pr.toc(pr.P_LOOP, t_loop)
         if fl.energy and fl.gravity:
             # the work of a constant force: m g times the displacement, exactly (no
             # closed-form pair is open at a period's start or end)
@@ -292,8 +307,15 @@ def _step_to_first_event(fl, k, e, state, w, t, limit, sin0, cos0):
     w.stages (x1, v1) and the watched contacts' overlaps and rates in w.end."""
     x, v, cs = state.x, state.v, state.contacts
     cl = w.cluster
+    t_part = pr.tic()
     _, _, aw = walls(sin0, cos0, k.amplitude, k.omega)
     h, any_band = step_size(k, e, cs, cl, w.start, w.entry_scale, w.stages.acc, aw)
+    t_part = pr.toc(pr.P_STEP_SIZE, t_part)
+    if pr.PROFILE:
+        n_closed = cl.sizes[SZ_CLOSED]
+        pr.count(pr.C_STEPS_1 if n_closed == 1 else (pr.C_STEPS_2 if n_closed == 2 else pr.C_STEPS_3), 1)
+        pr.count(pr.C_STEPPED_GRAINS, cl.sizes[SZ_STEPPED])
+        pr.count(pr.C_BAND, 1 if any_band else 0)
     t_new = t + h if t + h < limit else limit
     h = t_new - t
     event_c = -1
@@ -305,14 +327,18 @@ def _step_to_first_event(fl, k, e, state, w, t, limit, sin0, cos0):
         else:
             sin1, cos1 = rkn4_step(k, e, cs, cl, w.stages, w.end, x, v, sin0, cos0, h)
         state.counters[SC_STEP] += 1
+        t_part = pr.toc(pr.P_STEPPING, t_part)
         off1, vw1, _ = walls(sin1, cos1, k.amplitude, k.omega)
         watched_geometry(k, cl, w.stages.x1, w.stages.v1, off1, vw1, w.end)
         if attempt == 1:
+            t_part = pr.toc(pr.P_LOCATE, t_part)
             break
         best, best_c, best_kind, best_target = first_event(cs, cl, w.start, w.end, h, fl.dissipation, e.band,
                                                            e.comp_exit, e.band_exit, e.reload)
+        t_part = pr.toc(pr.P_LOCATE, t_part)
         if best > 1.0:
             break
+        pr.count(pr.C_RETAKEN, 1)
         event_c = best_c
         event_kind = best_kind
         event_target = best_target
@@ -328,19 +354,24 @@ def _advance_step(fl, k, e, state, recordings, w, t_new, h, sin0, cos0, sin1, co
     grains moved and the others flown. False if the overlap guard stopped the run."""
     cs = state.contacts
     cl, st = w.cluster, w.stages
+    t_part = pr.tic()
     closed_forces(k, cs, cl, w.end)
     accelerations(cl, w.end.force, st.acc_end, e.inv_mass, k.gravity)
     if not _within_overlap_limit(k, cs, cl, w.end, t_new, recordings):
         return False
+    t_part = pr.toc(pr.P_STEP_END, t_part)
     if fl.energy:
         _, vw, aw = walls(sin0, cos0, k.amplitude, k.omega)
         _, vw1, aw1 = walls(sin1, cos1, k.amplitude, k.omega)
         step_energy(k, e, cs, cl, st, w.start, w.end, state.v, h, vw, aw, vw1, aw1, recordings.per_period, p)
         recordings.per_period[p, PA_KINETIC_INT] += kinetic_integral(k, state.v, cl.role, h)
+    t_part = pr.toc(pr.P_ENERGY, t_part)
     _follow_step(fl, k, state, recordings, w, t_new, recording)
+    t_part = pr.toc(pr.P_RECORDERS, t_part)
     take_step(cl, st, state.x, state.v)
     keep_end(cl, w.start, w.end)
     fly(k, state.x, state.v, st.acc, cl.role, h)
+    pr.toc(pr.P_ADVANCE, t_part)
     return True
 
 
@@ -398,7 +429,12 @@ def _apply_event(fl, k, e, state, recordings, w, pairs, c, kind, target, t, reco
         tau = -1.0
         # under the ramp, only pairs fast enough for the leading-order corrections
         if k.closed_form and 0 < c < n and rt > 0.0 and k.switch_width * k.contact_steps <= rt:
+            t_part = pr.tic()
             tau = pair_window(c, t, rt, cf_horizon, x, v, cs, pairs.grain, k, e, fl.wall_motion)
+            pr.toc(pr.P_PAIR_WINDOW, t_part)
+        if pr.PROFILE:
+            pr.count(pr.C_EV_START, 1)
+            pr.count(_start_reason(k, c, n, rt, tau), 1)
         if tau > 0.0:
             open_pair(c, t, tau, rt, x, v, pairs, k, e)
         else:
@@ -411,10 +447,34 @@ def _apply_event(fl, k, e, state, recordings, w, pairs, c, kind, target, t, reco
                 cs[c, CS_ENTRY_SPEED] = rt
     elif kind == EV_SWITCH or kind == EV_RELOAD:
         cs[c, CS_PHASE] = target
+        pr.count(pr.C_EV_SWITCH if kind == EV_SWITCH else pr.C_EV_RELOAD, 1)
     elif kind == EV_END:
+        pr.count(pr.C_EV_END, 1)
         if fl.episodes:
             # a contact that only touched (no overlap) is no episode, as in the reference
             rec.close_episode(cs, c, t, -rt, recording and cs[c, CS_START] >= k.record_from
                               and cs[c, CS_MAX_OVERLAP] > 0.0, recordings)
         else:
             cs[c, CS_PHASE] = PHASE_OPEN
+
+
+@njit(cache=True, inline="always")
+def _start_reason(k, c, n, rt, tau):
+    """The probes' count slot of a contact start: closed form, or why it is integrated."""
+    if tau > 0.0:
+        return pr.C_CLOSED_FORM
+    if c == 0 or c == n:
+        return pr.C_WALL
+    if not k.closed_form:
+        return pr.C_NO_CLOSED_FORM
+    if tau == NO_PAIR_OVERLAP and rt > 0.0 and k.switch_width * k.contact_steps <= rt:
+        return pr.C_OVERLAP_LIMIT
+    if tau == NO_PAIR_HORIZON:
+        return pr.C_HORIZON
+    if tau == NO_PAIR_NEIGHBOUR_CLOSED:
+        return pr.C_NEIGHBOUR_CLOSED
+    if tau == NO_PAIR_NEIGHBOUR_PAIR:
+        return pr.C_NEIGHBOUR_PAIR
+    if tau == NO_PAIR_GAP:
+        return pr.C_GAP
+    return pr.C_SLOW

@@ -32,6 +32,14 @@ centre of mass [m] and its velocity [m/s] at the start, entry speed [m/s],
 kinetic-energy ratio; grain: int64[N], the contact of a grain's pair or -1."""
 
 
+# why pair_window refuses a pair (negative, so that any of them reads "no pair")
+NO_PAIR_OVERLAP = -1.0            # its peak overlap would pass integration.max_overlap_fraction
+NO_PAIR_HORIZON = -2.0            # it would end after the horizon (period end, next sample)
+NO_PAIR_NEIGHBOUR_CLOSED = -3.0   # a contact next to it is closed
+NO_PAIR_NEIGHBOUR_PAIR = -4.0     # a neighbour is in a closed-form pair itself
+NO_PAIR_GAP = -5.0                # a neighbour or a wall may touch it within the window
+
+
 @njit(cache=True)
 def no_pairs(n):
     end = np.full(n + 1, math.inf)
@@ -42,7 +50,8 @@ def no_pairs(n):
 @njit(cache=True, **NO_REFCOUNT)
 def pair_window(c, t, u, horizon, x, v, cs, cf_grain, k, e, wall_motion):
     """Duration [s] of contact c = (c-1, c), starting at t [s] at approach speed
-    u [m/s], if it can be resolved in closed form before ``horizon``, else -1.
+    u [m/s], if it can be resolved in closed form before ``horizon``, else why not
+    (a NO_PAIR_* code, negative).
 
     Closed form needs a pair that touches nothing else until it ends. During
     the contact each grain stays within its radius of the free centre of mass
@@ -60,14 +69,14 @@ def pair_window(c, t, u, horizon, x, v, cs, cf_grain, k, e, wall_motion):
     x_right0 = k.x_right0
     g = k.gravity
     if law.peak_overlap(k.k_grain, e.mu_grain, u) > k.overlap_limit:
-        return -1.0
+        return NO_PAIR_OVERLAP
     tau = law.collision_duration(k.k_grain, e.mu_grain, u, k.eta_sep)
     if t + tau >= horizon:
-        return -1.0
+        return NO_PAIR_HORIZON
     # the neighbours' contacts with the pair and with their other side must be open
     for cc in range(max(c - 2, 0), min(c + 2, n) + 1):
         if cc != c and cs[cc, CS_PHASE] != PHASE_OPEN:
-            return -1.0
+            return NO_PAIR_NEIGHBOUR_CLOSED
     # speed bound: no grain holds more than the chain's energy, plus 2 v0 from a wall bounce
     off, vw, _ = wall_offset(t, k.amplitude, k.omega, wall_motion)
     energy2 = 0.0                         # twice the energy per unit mass [m^2/s^2]
@@ -101,7 +110,7 @@ def pair_window(c, t, u, horizon, x, v, cs, cf_grain, k, e, wall_motion):
                     gap = (wall + vw * s - 0.5 * curv * s * s) - (xc + diameter)
             else:
                 if cf_grain[j] >= 0:
-                    return -1.0
+                    return NO_PAIR_NEIGHBOUR_PAIR
                 xj = x[j] + v[j] * s + 0.5 * g * s * s
                 if side == 0:
                     gap = (xc - radius) - xj - diameter
@@ -118,13 +127,13 @@ def pair_window(c, t, u, horizon, x, v, cs, cf_grain, k, e, wall_motion):
                             gap = min(gap, (wall + vw * s - 0.5 * curv * s * s) - xj - radius)
                     else:
                         if cf_grain[jj] >= 0:
-                            return -1.0
+                            return NO_PAIR_NEIGHBOUR_PAIR
                         if side == 0:
                             gap = min(gap, xj - (x[jj] + vb * s) - diameter)
                         else:
                             gap = min(gap, (x[jj] - vb * s) - xj - diameter)
             if not gap > 0.0:
-                return -1.0
+                return NO_PAIR_GAP
     return tau
 
 
