@@ -10,22 +10,30 @@ ended in (granpipe.analysis.summarize_run's final_state_n_resonant, -1 still
 in its transient): the chain is multistable and chaotic, so another version
 or setting may end in another state, and the cost follows the state.
 
-With ``--against REV`` the same points also run in a checkout of REV (a
-temporary worktree, benchmarks/checkout.py): one warm worker per version,
-the two taking turns point by point ``--rounds`` times, the fastest CPU
-time of each counting, and both appear side by side with their ratio.
+With ``--against REV`` the same points also run in a checkout of REV
+(benchmarks/checkout.py): one warm worker per version, both pinned to one
+core, the two taking turns point by point ``--rounds`` times (the order
+alternating), and both appear side by side: the fastest CPU time of each,
+and the median over rounds of each round's CPU-time ratio (this / REV). The
+last line is the geometric mean of those ratios over the points,
+``geomean ratio: X``. Run on the same code (this checkout against its own
+commit) the ratios read 1.00 +- 0.03 (see benchmarks/checkout.py for what
+made them read 1.02-1.30 before). A ``--point`` may name any N, f and Gamma
+in the form N5-f50-G20-cs32.
 
-    python benchmarks/bench_points.py [--against REV] [--rounds 2] [--periods 1000]
-        [--contact-steps 32 128] [--point N10-f25-G25 ...]
+    python benchmarks/bench_points.py [--against REV] [--rounds 5] [--periods 1000]
+        [--contact-steps 32 128] [--point N10-f25-G25-cs32 ...]
 """
 
 from __future__ import annotations
 
 import argparse
+import math
+import re
 import time
 from pathlib import Path
 
-from checkout import imported_from, serve, take_turns
+from checkout import imported_from, median_ratio, serve, take_turns
 
 GAMMAS = {(2, 25.0): (25.0, 8.0), (2, 50.0): (25.0, 8.0), (5, 25.0): (3.0, 25.0), (5, 50.0): (8.0, 25.0),
           (10, 25.0): (8.0, 25.0), (10, 50.0): (25.0, 50.0)}
@@ -41,6 +49,14 @@ def points(contact_steps: list[int]) -> dict[str, tuple[int, float, float, int]]
                 for gamma in GAMMAS[n, f]:
                     out[f"N{n}-f{f:g}-G{gamma:g}-cs{steps}"] = (n, f, gamma, steps)
     return out
+
+
+def parse_point(name: str) -> tuple[int, float, float, int]:
+    """(N, f [Hz], Gamma, contact_steps) from a name such as N5-f50-G20-cs32."""
+    match = re.fullmatch(r"N(\d+)-f([0-9.]+)-G([0-9.]+)-cs(\d+)", name)
+    if match is None:
+        raise SystemExit(f"--point {name!r}: expected the form N5-f50-G20-cs32")
+    return int(match[1]), float(match[2]), float(match[3]), int(match[4])
 
 
 def scene_of(point: tuple[int, float, float, int], periods: int):
@@ -60,8 +76,7 @@ def worker(names: list[str], periods: int) -> None:
     from granpipe.kernels import layout as L
     from granpipe.simulate import run_kernel, to_dataset
 
-    all_points = points(sorted({int(name.rsplit("cs", 1)[1]) for name in names}))
-    scenes = {name: scene_of(all_points[name], periods) for name in names}
+    scenes = {name: scene_of(parse_point(name), periods) for name in names}
     for scene in {s.integration.contact_steps: s for s in scenes.values()}.values():
         run_kernel(scene.replace(integration={"periods": 2, "transient_periods": 0}), progress=False)
 
@@ -85,7 +100,7 @@ def _fastest(rounds: list[dict]) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--against", help="also run the points at this commit, side by side")
-    parser.add_argument("--rounds", type=int, default=2, help="runs of each point, the fastest counts")
+    parser.add_argument("--rounds", type=int, default=5, help="runs of each point (alternating with --against)")
     parser.add_argument("--periods", type=int, default=1000)
     parser.add_argument("--contact-steps", type=int, nargs="+", default=[32, 128])
     parser.add_argument("--point", action="append", help="only this point (repeatable), e.g. N10-f25-G25-cs32")
@@ -93,6 +108,8 @@ def main() -> None:
     parser.add_argument("--expect-src", help=argparse.SUPPRESS)
     args = parser.parse_args()
     names = args.point or list(points(args.contact_steps))
+    for name in names:
+        parse_point(name)
     if args.worker:
         imported_from(args.expect_src)
         worker(names, args.periods)
@@ -100,13 +117,14 @@ def main() -> None:
     worker_args = ["--periods", str(args.periods)] + [a for name in names for a in ("--point", name)]
     results = take_turns(args.against, Path(__file__).resolve(), names, args.rounds, worker_args)
     print(f"event integrator, {args.periods} periods a point ({args.periods // 2} transient), "
-          f"fastest CPU time of {args.rounds}")
+          f"fastest CPU time of {args.rounds}" + (", ratio: median over rounds" if args.against else ""))
     header = f"{'point':<18} {'CPU s':>7} {'steps':>9} {'events':>8} {'ns/step':>7} {'n':>3}"
     if args.against:
         print(f"{'':<18} {args.against:>37}  |  {'this checkout':>37}  | this / {args.against}")
         print(header + "  |" + header[18:] + "  | CPU time")
     else:
         print(header)
+    ratios = []
     for name in names:
         line = f"{name:<18}"
         for who in (("other", "this") if args.against else ("this",)):
@@ -114,9 +132,11 @@ def main() -> None:
             line += (f" {r['cpu_s']:7.3f} {r['steps']:9d} {r['events']:8d} {r['cpu_s'] / max(r['steps'], 1) * 1e9:7.0f}"
                      f" {r['n']:3d}" + ("  |" if args.against else ""))
         if args.against:
-            ratio = _fastest(results["this", name])["cpu_s"] / _fastest(results["other", name])["cpu_s"]
-            line += f" {ratio:.3f}"
+            ratios.append(median_ratio(results, name))
+            line += f" {ratios[-1]:.3f}"
         print(line)
+    if args.against:
+        print(f"geomean ratio: {math.exp(sum(math.log(r) for r in ratios) / len(ratios)):.3f}")
 
 
 if __name__ == "__main__":

@@ -1,10 +1,30 @@
-"""Another commit of this repository, checked out for a benchmark to run against."""
+"""Another commit of this repository, checked out for a benchmark to run against.
+
+A commit is extracted once (``git archive``) into results/checkouts/<hash>/
+and kept there: its kernels' numba cache (granpipe.kernels, keyed by the
+sources' digest and numba's by the source folder) is then found again by the
+next benchmark, as this checkout's is, instead of a fresh temporary folder
+compiling everything anew each time.
+
+Timing two versions fairly (:func:`take_turns`, measured on 2 shared cores
+with 4 other busy processes, the same code on both sides reading 1.02-1.30
+before): both workers are pinned to one core (no migration mid-run, and both
+see the same core), Python's garbage collector is frozen after the warm-up
+and off while a case runs (a worker that has just compiled holds millions
+of numba objects, and every collection the run triggers walks them: that
+worker read slower), the order within a round alternates, and the ratio of a
+case is the median over rounds of each round's ratio (both runs of a round
+are seconds apart, under the same load).
+"""
 
 from __future__ import annotations
 
 import contextlib
+import gc
 import json
 import os
+import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -12,6 +32,7 @@ from pathlib import Path
 from typing import Iterator
 
 ROOT = Path(__file__).resolve().parent.parent
+CHECKOUTS = ROOT / "results" / "checkouts"
 
 
 def commit_of(rev: str) -> str:
@@ -19,18 +40,30 @@ def commit_of(rev: str) -> str:
                           check=True).stdout.strip()
 
 
+def checkout(rev: str) -> Path:
+    """The files of commit ``rev`` in results/checkouts/<hash>/ (extracted on first use,
+    kept); run its code with its ``src`` first on PYTHONPATH."""
+    commit = commit_of(rev)
+    tree = CHECKOUTS / commit
+    if not tree.is_dir():
+        CHECKOUTS.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{commit}.", dir=CHECKOUTS))
+        try:
+            archive = subprocess.run(["git", "archive", commit], cwd=ROOT, capture_output=True, check=True).stdout
+            subprocess.run(["tar", "-x", "-C", str(tmp)], input=archive, check=True)
+            os.replace(tmp, tree)       # atomic: another benchmark may extract the same commit
+        except OSError:
+            if not tree.is_dir():
+                raise
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+    return tree
+
+
 @contextlib.contextmanager
 def worktree(rev: str) -> Iterator[Path]:
-    """A temporary ``git worktree`` of ``rev``; yields its root, removed afterwards.
-    Run its code with its ``src`` first on PYTHONPATH."""
-    with tempfile.TemporaryDirectory(prefix="granpipe-checkout-") as tmp:
-        tree = Path(tmp) / "tree"
-        subprocess.run(["git", "worktree", "add", "--detach", "--quiet", str(tree), commit_of(rev)],
-                       cwd=ROOT, check=True)
-        try:
-            yield tree
-        finally:
-            subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT, check=True)
+    """The root of a checkout of ``rev`` (:func:`checkout`)."""
+    yield checkout(rev)
 
 
 def imported_from(src: str) -> None:
@@ -43,12 +76,21 @@ def imported_from(src: str) -> None:
         raise SystemExit(f"granpipe imported from {where}, not from {src}")
 
 
-def start_worker(script: Path, src: Path, args: list[str]) -> subprocess.Popen:
+def start_worker(script: Path, src: Path, args: list[str], cpu: int | None = None) -> subprocess.Popen:
     """``script --worker --expect-src src args`` with ``src`` first on PYTHONPATH, talking
-    by lines: it prints ``ready`` once warmed up, then one JSON line per case name it reads."""
+    by lines: it prints ``ready`` once warmed up, then one JSON line per case name it reads;
+    pinned to core ``cpu`` if given."""
     cmd = [sys.executable, str(script), "--worker", "--expect-src", str(src)] + args
+    pin = (lambda: os.sched_setaffinity(0, {cpu})) if cpu is not None else None
     return subprocess.Popen(cmd, env=dict(os.environ, PYTHONPATH=str(src)), stdin=subprocess.PIPE,
-                            stdout=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, text=True, preexec_fn=pin)
+
+
+def shared_core() -> int | None:
+    """The core both workers are pinned to (the last this process may use), or None."""
+    if not hasattr(os, "sched_getaffinity"):
+        return None
+    return max(os.sched_getaffinity(0))
 
 
 def take_turns(rev: str | None, script: Path, names: list[str], rounds: int,
@@ -57,9 +99,10 @@ def take_turns(rev: str | None, script: Path, names: list[str], rounds: int,
     rev is None, of ``rev`` ("other"), the two taking turns case by case (so both run
     under the same load from other processes); {(who, case): [result of each round]}."""
     with (worktree(rev) if rev is not None else contextlib.nullcontext()) as tree:
-        procs = {"this": start_worker(script, ROOT / "src", list(args))}
+        cpu = shared_core()
+        procs = {"this": start_worker(script, ROOT / "src", list(args), cpu)}
         if tree is not None:
-            procs["other"] = start_worker(script, tree / "src", list(args))
+            procs["other"] = start_worker(script, tree / "src", list(args), cpu)
         try:
             for proc in procs.values():
                 if proc.stdout.readline().strip() != "ready":
@@ -79,8 +122,22 @@ def take_turns(rev: str | None, script: Path, names: list[str], rounds: int,
     return results
 
 
+def median_ratio(results: dict[tuple[str, str], list[dict]], name: str, key: str = "cpu_s") -> float:
+    """Median over rounds of this / other (each round's two runs are adjacent in time)."""
+    return statistics.median(t[key] / o[key] for t, o in zip(results["this", name], results["other", name]))
+
+
 def serve(run_case) -> None:
-    """A worker's loop: ``ready``, then ``run_case(name)`` as one JSON line per name read."""
+    """A worker's loop: ``ready``, then ``run_case(name)`` as one JSON line per name read;
+    the objects the warm-up left (numba's compiler state) are frozen out of the garbage
+    collector, which is off while a case runs."""
+    gc.collect()
+    gc.freeze()
     print("ready", flush=True)
     for line in sys.stdin:
-        print(json.dumps(run_case(line.strip())), flush=True)
+        gc.disable()
+        try:
+            result = run_case(line.strip())
+        finally:
+            gc.enable()
+        print(json.dumps(result), flush=True)
