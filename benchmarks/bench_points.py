@@ -33,7 +33,7 @@ import re
 import time
 from pathlib import Path
 
-from checkout import imported_from, median_ratio, serve, take_turns
+from checkout import imported_from, median_ratio, round_ratios, serve, take_turns
 
 GAMMAS = {(2, 25.0): (25.0, 8.0), (2, 50.0): (25.0, 8.0), (5, 25.0): (3.0, 25.0), (5, 50.0): (8.0, 25.0),
           (10, 25.0): (8.0, 25.0), (10, 50.0): (25.0, 50.0)}
@@ -121,7 +121,7 @@ def main() -> None:
     header = f"{'point':<18} {'CPU s':>7} {'steps':>9} {'events':>8} {'ns/step':>7} {'n':>3}"
     if args.against:
         print(f"{'':<18} {args.against:>37}  |  {'this checkout':>37}  | this / {args.against}")
-        print(header + "  |" + header[18:] + "  | CPU time")
+        print(header + "  |" + header[18:] + "  | CPU time [rounds' range]")
     else:
         print(header)
     ratios = []
@@ -133,7 +133,8 @@ def main() -> None:
                      f" {r['n']:3d}" + ("  |" if args.against else ""))
         if args.against:
             ratios.append(median_ratio(results, name))
-            line += f" {ratios[-1]:.3f}"
+            spread = round_ratios(results, name)
+            line += f" {ratios[-1]:.3f} [{min(spread):.3f}-{max(spread):.3f}]"
         print(line)
     if args.against:
         print(f"geomean ratio: {math.exp(sum(math.log(r) for r in ratios) / len(ratios)):.3f}")

@@ -6,21 +6,21 @@ sources' digest and numba's by the source folder) is then found again by the
 next benchmark, as this checkout's is, instead of a fresh temporary folder
 compiling everything anew each time.
 
-Timing two versions fairly (:func:`take_turns`, measured on 2 shared cores
-with 4 other busy processes, the same code on both sides reading 1.02-1.30
-before): both workers are pinned to one core (no migration mid-run, and both
-see the same core), Python's garbage collector is frozen after the warm-up
-and off while a case runs (a worker that has just compiled holds millions
-of numba objects, and every collection the run triggers walks them: that
-worker read slower), the order within a round alternates, and the ratio of a
-case is the median over rounds of each round's ratio (both runs of a round
-are seconds apart, under the same load).
+Timing two versions fairly (:func:`take_turns`; on 2 cores shared with 4
+other busy processes, the same code on both sides read 0.95-1.08 by the
+fastest of 4 runs, and 1.02-1.30 in the issue that asked for this): both
+workers pin themselves to one core once warmed up (no migration mid-run,
+and both share that core's caches and clock), the order within a round
+alternates, and the ratio of a case is the median over rounds of each
+round's ratio (both runs of a round are seconds apart, under the same load),
+not the ratio of two minima taken minutes apart. A larger heap in the worker
+that compiled (millions of numba objects for the garbage collector to walk)
+is not the cause: a 3-million-object heap left a run's CPU time unchanged.
 """
 
 from __future__ import annotations
 
 import contextlib
-import gc
 import json
 import os
 import shutil
@@ -76,14 +76,19 @@ def imported_from(src: str) -> None:
         raise SystemExit(f"granpipe imported from {where}, not from {src}")
 
 
+PIN_ENV = "GRANPIPE_BENCH_CPU"
+"""The core a worker pins itself to once warmed up (:func:`serve`)."""
+
+
 def start_worker(script: Path, src: Path, args: list[str], cpu: int | None = None) -> subprocess.Popen:
     """``script --worker --expect-src src args`` with ``src`` first on PYTHONPATH, talking
-    by lines: it prints ``ready`` once warmed up, then one JSON line per case name it reads;
-    pinned to core ``cpu`` if given."""
+    by lines: it prints ``ready`` once warmed up (and pinned to core ``cpu`` if given),
+    then one JSON line per case name it reads."""
     cmd = [sys.executable, str(script), "--worker", "--expect-src", str(src)] + args
-    pin = (lambda: os.sched_setaffinity(0, {cpu})) if cpu is not None else None
-    return subprocess.Popen(cmd, env=dict(os.environ, PYTHONPATH=str(src)), stdin=subprocess.PIPE,
-                            stdout=subprocess.PIPE, text=True, preexec_fn=pin)
+    env = dict(os.environ, PYTHONPATH=str(src))
+    if cpu is not None:
+        env[PIN_ENV] = str(cpu)
+    return subprocess.Popen(cmd, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
 
 
 def shared_core() -> int | None:
@@ -122,22 +127,21 @@ def take_turns(rev: str | None, script: Path, names: list[str], rounds: int,
     return results
 
 
+def round_ratios(results: dict[tuple[str, str], list[dict]], name: str, key: str = "cpu_s") -> list[float]:
+    """this / other in each round (each round's two runs are adjacent in time)."""
+    return [t[key] / o[key] for t, o in zip(results["this", name], results["other", name])]
+
+
 def median_ratio(results: dict[tuple[str, str], list[dict]], name: str, key: str = "cpu_s") -> float:
-    """Median over rounds of this / other (each round's two runs are adjacent in time)."""
-    return statistics.median(t[key] / o[key] for t, o in zip(results["this", name], results["other", name]))
+    """Median over rounds of this / other."""
+    return statistics.median(round_ratios(results, name, key))
 
 
 def serve(run_case) -> None:
-    """A worker's loop: ``ready``, then ``run_case(name)`` as one JSON line per name read;
-    the objects the warm-up left (numba's compiler state) are frozen out of the garbage
-    collector, which is off while a case runs."""
-    gc.collect()
-    gc.freeze()
+    """A worker's loop: ``ready``, then ``run_case(name)`` as one JSON line per name read."""
+    if os.environ.get(PIN_ENV):
+        # after the warm-up: the two workers compile side by side on both cores
+        os.sched_setaffinity(0, {int(os.environ[PIN_ENV])})
     print("ready", flush=True)
     for line in sys.stdin:
-        gc.disable()
-        try:
-            result = run_case(line.strip())
-        finally:
-            gc.enable()
-        print(json.dumps(result), flush=True)
+        print(json.dumps(run_case(line.strip())), flush=True)
