@@ -6,6 +6,7 @@
     granpipe collide --partner wall --speed 1.0 --wall-speed 0.3 --json
     granpipe summarize run.nc --json
     granpipe animate run.nc -o chain.mp4 --window 995:1000 --fps 30
+    granpipe occupation --n 5 --gamma 17 21 25 --replicas 4 --periods 10000 -o occupation.nc
     granpipe parameters
 
 Options given on the command line override the scene file. Invalid input
@@ -314,6 +315,65 @@ def _cmd_animate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _occupation_rows(occ) -> list[dict]:
+    """Per Gamma: the levels' time fractions and residence times with their 95 %
+    intervals, the mean level and the switch rate (levels with no time omitted)."""
+    rows = []
+    for gamma in occ["Gamma"].values:
+        point = occ.sel(Gamma=gamma).squeeze(("phi", "N", "f"))
+        levels = []
+        for level in point["level"].values:
+            at = point.sel(level=level)
+            if not float(at["occupation"]) > 0.0:
+                continue
+            levels.append({name: float(at[name]) for name in (
+                "occupation", "occupation_low", "occupation_high", "residence_time", "residence_time_low",
+                "residence_time_high", "residence_time_lower_bound")} | {"level": int(level)})
+        rows.append({"Gamma": float(gamma), "runs": int(point["runs"]), "mean_level": float(point["mean_level"]),
+                     "switch_rate_per_1000_periods": float(point["switch_rate"]),
+                     "no_switch": bool(point["no_switch"]), "levels": levels})
+    return rows
+
+
+def _occupation_table(rows: list[dict]) -> str:
+    lines = ["Gamma  runs  mean n  switches/1000 T  level: time fraction [95 %], mean residence [95 %] (periods)"]
+    for row in rows:
+        parts = []
+        for lv in row["levels"]:
+            if row["no_switch"]:
+                residence = f"> {lv['residence_time_lower_bound']:.0f}"
+            else:
+                residence = f"{lv['residence_time']:.0f} [{lv['residence_time_low']:.0f}, {lv['residence_time_high']:.0f}]"
+            parts.append(f"n={lv['level']}: {100 * lv['occupation']:.0f}% [{100 * lv['occupation_low']:.0f}, "
+                         f"{100 * lv['occupation_high']:.0f}], {residence}")
+        lines.append(f"{row['Gamma']:5g}  {row['runs']:4d}  {row['mean_level']:6.2f}  "
+                     f"{row['switch_rate_per_1000_periods']:15.2f}  " + "; ".join(parts))
+    return "\n".join(lines)
+
+
+def _cmd_occupation(args: argparse.Namespace) -> int:
+    from granpipe.datasets import write_netcdf
+    from granpipe.longruns import occupation_of_points
+    from granpipe.resources import check_memory
+
+    scene = _load_scene(args)
+    gammas = [_scene_gamma(scene, g) for g in args.gammas]
+    check_memory(scene, _memory_limit(args))
+    output = None if args.output is None else _check_output(args.output)
+    report = (lambda line: print(line, file=sys.stderr)) if args.progress else None
+    occ = occupation_of_points(scene, gammas, args.replicas, args.seed, progress=report)
+    if output is not None:
+        write_netcdf(occ, output)
+    rows = _occupation_rows(occ)
+    print(json.dumps(rows, indent=2) if args.json else _occupation_table(rows))
+    return 0
+
+
+def _scene_gamma(scene, gamma):
+    """Gamma as the scene checks it (its range and type), so a bad value is refused by name."""
+    return scene.replace(drive={"Gamma": gamma, "amplitude_m": None}).drive.Gamma
+
+
 def _cmd_parameters(args: argparse.Namespace) -> int:
     from granpipe.scene import parameter_table
 
@@ -401,6 +461,26 @@ def build_parser() -> argparse.ArgumentParser:
     ani.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                      help="progress bar on stderr (default: when stderr is a terminal)")
     ani.set_defaults(func=_cmd_animate)
+
+    occ = sub.add_parser("occupation", help="long runs of many starts at each Gamma: the time in each "
+                                            "resonance level, residence times and switch rates")
+    occ.add_argument("--scene", help="scene YAML file (command-line options override it)")
+    occ.add_argument("--n", type=_scalar, help="number of grains N")
+    occ.add_argument("--phi", type=_scalar, help="filling fraction phi = N d / L")
+    occ.add_argument("--f", type=_scalar, help="drive frequency [Hz]")
+    occ.add_argument("--gamma", dest="gammas", type=_scalar, nargs="+", required=True, metavar="GAMMA",
+                     help="one or more Gamma")
+    occ.add_argument("--periods", type=_scalar, help="periods of each run (the states hop after 10^2-10^4)")
+    occ.add_argument("--replicas", type=_scalar, default=4,
+                     help="runs a Gamma: replica 0 the paper's start, the others seeded random starts (default 4)")
+    occ.add_argument("--seed", type=_scalar, default=20261216, help="seed of the random starts")
+    integration_options(occ)
+    occ.add_argument("--progress", action=argparse.BooleanOptionalAction, default=False,
+                     help="a line on stderr per finished run")
+    occ.add_argument("--memory-limit-mb", type=_scalar, help="as for simulate")
+    occ.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    occ.add_argument("-o", "--output", help="also write the occupation Dataset (netCDF)")
+    occ.set_defaults(func=_cmd_occupation, gamma=None, transient=None, trajectory=None, scene_of=None)
 
     par = sub.add_parser("parameters", help="every scene parameter: default and allowed values")
     par.set_defaults(func=_cmd_parameters)
