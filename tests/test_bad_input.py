@@ -435,8 +435,13 @@ def test_accuracy_api_rejects_before_any_run(case, monkeypatch):
     (_, ladder, name), value = bad.workflow
     ladders = copy.deepcopy(_smoke_config()["accuracy"])
     ladders[ladder][name] = value
-    one = accuracy.collision_ladder if ladder == "collisions" else accuracy.steady_state_ladder
-    for call in (lambda: one(**ladders[ladder]), lambda: accuracy.accuracy_cost(**ladders)):
+    if ladder == "collisions":
+        def one():
+            return accuracy.collision_ladder(**ladders[ladder])
+    else:
+        def one():
+            return accuracy.steady_state_ladder(accuracy.SteadyStateLadder.from_mapping(ladders[ladder]))
+    for call in (one, lambda: accuracy.accuracy_cost(**ladders)):
         with pytest.raises(SceneError) as err:
             call()
         _expect(f"accuracy.{err.value}", bad)

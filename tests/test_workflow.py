@@ -605,11 +605,15 @@ def test_a_write_past_a_file_size_limit_names_the_file_leaves_nothing_and_the_ne
     # save would fail first: a traceback of numba's, left alone here)
     ran.snakemake("--forcerun", target, "--", target)
     made = open_run(ran.root / target, RUN)
+    # the batch is an update() output, which Snakemake copies aside before a job:
+    # under the limit its own copy would fail first, so the batch is made anew
+    (ran.root / target).unlink()
     command = [sys.executable, "-m", "snakemake", "--cores", "1", "--forcerun", target, "--", target]
     proc = subprocess.run(command, cwd=ran.root, env=ran.env(), capture_output=True, text=True,
                           preexec_fn=_file_size_limited(200_000), timeout=600)
-    log = (ran.root / "results" / "logs" / "simulate" / "f50_N5_phi0.5" / "b020.log").read_text()
-    assert proc.returncode != 0, proc.stderr[-3000:]
+    log_path = ran.root / "results" / "logs" / "simulate" / "f50_N5_phi0.5" / "b020.log"
+    assert proc.returncode != 0 and log_path.exists(), (proc.stdout + proc.stderr)[-3000:]
+    log = log_path.read_text()
     assert "cannot be written" in log and "ulimit -f" in log and ".nc: cannot be written" in log, log[-3000:]
     results = ran.root / "results"
     assert not list(results.glob("**/.*.tmp")), list(results.glob("**/.*.tmp"))
