@@ -54,6 +54,15 @@ replicas:
 states:
   min_state_periods: 100
 
+# How the occupation study's runs are read (granpipe.analysis.occupation):
+# blocks of 25 periods (its module docstring gives the evidence), the first
+# 200 periods left out as the start-up, a block bootstrap of 1000 draws.
+occupation:
+  block_periods: 25
+  skip_periods: 200
+  bootstrap_draws: 1000
+  seed: 20261216
+
 # One simulate job per scan (f, N, phi) and Gamma bin of this width: batching
 # amortises the start-up of each job (imports, loading compiled kernels);
 # a narrower bin reruns fewer points when one Gamma changes.
@@ -125,6 +134,25 @@ studies:
       window: [100, 300]          # each step: 100 periods to settle, 200 analysed
       energy_window: [200, 300]
       seeds: true                 # also continue every state the replicas found at the previous Gamma
+  # Figs. 10 and 11: at N = 5 the locked states are metastable and hop
+  # between plateaus with lifetimes of 10^2.5-10^4 periods (issue 22), so the
+  # occupation of each level and its residence times need long runs. The
+  # study's runs are its own simulations (a run length of their own), read as
+  # blocks from the start (impacts recorded throughout; the first
+  # occupation.skip_periods left out). One setting for all N: N = 5 needs
+  # 4 x 20,000 periods; N = 2-4 switch far less, so their runs mostly bound
+  # the lifetime from below.
+  occupation:
+    grid:
+      Gamma: [{from: 5, to: 40, step: 1}]
+      phi: [0.5]
+      N: [2, 3, 4, 5]
+      f: [50]
+    replicas: 4
+    periods: 20000
+    transient_periods: 0
+    observables:
+      episodes: false
   fig7_phase_diagram_N:     # NRM / PRM / CRM over (N, Gamma), one grid per frequency
     grid:
       - Gamma: [{from: 1, to: 30, step: 1}]
@@ -197,6 +225,8 @@ figures:
   fig7_phase_diagram_N: {}
   fig8_accuracy_cost: {}
   fig9_hysteresis: {}
+  fig10_occupation: {}
+  fig11_residence: {}
 
 # Per job, for cluster profiles: runtime [min], mem_mb [MB]; simulate's
 # runtime is runtime_per_run times the runs in its batch, rounded up, and a

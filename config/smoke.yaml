@@ -56,6 +56,17 @@ studies:
       window: [10, 30]
       energy_window: [20, 30]
       seeds: true
+  occupation:        # one batch: 2 points x 2 runs of 600 periods, 16 blocks each
+    grid: {Gamma: [12, 16], phi: [0.5], N: [3], f: [50]}
+    replicas: 2
+    periods: 600
+    transient_periods: 0
+
+occupation:
+  block_periods: 25
+  skip_periods: 200
+  bootstrap_draws: 200
+  seed: 1
 
 accuracy:            # two settings per integrator, a few periods
   collisions:
@@ -104,6 +115,8 @@ figures:
   fig7_phase_diagram_N: {}
   fig8_accuracy_cost: {}
   fig9_hysteresis: {}
+  fig10_occupation: {}
+  fig11_residence: {}
 
 resources:
   simulate: {runtime_per_run: 1, mem_mb: 1000}

@@ -52,13 +52,17 @@ TINY = {
         "coexistence": {"grid": {"Gamma": [20, 22], "phi": [0.5], "N": [2], "f": [50]}, "replicas": 2,
                         "continuation": {"directions": ["up", "down"], "periods_per_step": 4, "window": [2, 4],
                                          "energy_window": [3, 4], "seeds": True}},
+        # long runs of their own length: 8 periods, read as blocks of 2 after 2 skipped
+        "occupation": {"grid": {"Gamma": [20], "phi": [0.5], "N": [2], "f": [50]}, "replicas": 2,
+                       "periods": 8, "transient_periods": 0},
     },
+    "occupation": {"block_periods": 2, "skip_periods": 2, "bootstrap_draws": 20, "seed": 3},
     # the CI smoke ladder (a few seconds), as config/smoke.yaml has it
     "accuracy": yaml.safe_load((REPO / "config" / "smoke.yaml").read_text())["accuracy"],
     "figures": {"fig2_positions": {"periods": [3, 4]}, "fig3_phase": {},
                 "fig4_collisions": {"closeup_periods": 0.01}, "fig5_energy": {},
                 "fig6_phase_diagram_phi": {}, "fig7_phase_diagram_N": {}, "fig8_accuracy_cost": {},
-                "fig9_hysteresis": {}},
+                "fig9_hysteresis": {}, "fig10_occupation": {}, "fig11_residence": {}},
     "resources": {"simulate": {"runtime_per_run": 1, "mem_mb": 500},
                   "continuation": {"runtime_per_step": 1, "mem_mb": 500},
                   **{name: {"runtime": 1, "mem_mb": 500} for name in ("aggregate", "accuracy", "figure")}},
@@ -288,6 +292,34 @@ def test_a_longer_continuation_step_reruns_the_sweeps_only(done):
     assert done.planned() == expected
 
 
+OCCUPATION_SCAN = "f50_N2_phi0.5_p8t0"  # the occupation study's runs: a scan of their own length
+
+
+def test_the_occupation_study_is_batches_of_its_own_aggregate_and_two_figures(done):
+    """More replicas of the occupation study rerun its own batch (not the coexistence
+    study's batch of the same N and Gamma), occupation.nc, Figs. 10-11 and their captions."""
+    done.write_config(with_change(TINY, lambda c: c["studies"]["occupation"].update(replicas=3)))
+    assert done.planned() == Counter({
+        ("simulate", batch(OCCUPATION_SCAN, 20)): 1, ("aggregate_occupation", ""): 1,
+        ("fig10_occupation", ""): 1, ("fig11_residence", ""): 1,
+        ("caption", "figure=fig10_occupation"): 1, ("caption", "figure=fig11_residence"): 1})
+
+
+def test_occupation_block_settings_rerun_only_the_occupation_analysis(done):
+    done.write_config(with_change(TINY, lambda c: c["occupation"].update(block_periods=3)))
+    assert set(done.planned()) == {("aggregate_occupation", ""), ("fig10_occupation", ""),
+                                   ("fig11_residence", ""), ("caption", "figure=fig10_occupation"),
+                                   ("caption", "figure=fig11_residence")}
+
+
+def test_occupation_runs_too_short_for_a_block_are_one_clean_error(tiny):
+    tiny.write_config(with_change(TINY, lambda c: c["studies"]["occupation"].update(periods=3)))
+    proc = tiny.snakemake("--dry-run", check=False)
+    assert proc.returncode != 0 and "Traceback" not in proc.stderr
+    assert ("Error in the workflow config: studies.occupation.periods = 3: needs at least "
+            "occupation.skip_periods + occupation.block_periods = 4") in proc.stderr
+
+
 def test_restyling_a_figure_reruns_only_that_figure(done):
     module = done.root / "src" / "granpipe" / "figures" / "fig5_energy.py"
     module.write_text(module.read_text() + "\nMARKER_SIZE = 3\n")
@@ -477,6 +509,27 @@ def test_a_new_point_in_a_batch_simulates_only_that_point(ran):
     assert "1 simulated, 1 reused" in log, log
     summaries = open_dataset(ran.root / "results" / "summaries" / "f50_N5_phi0.5" / "b016.nc")
     assert list(summaries["run"].values) == ["G16_r0", "G16.5_r0"]
+
+
+def test_occupation_of_a_real_run_is_one_dataset_of_the_study_s_runs(ran):
+    """The occupation study simulated (2 runs of 8 periods, impacts from period 0)
+    and read as levels: occupation.nc on (Gamma, phi, N, f, level) with the
+    continuation dwell of the coexistence study in its attributes."""
+    ran.snakemake("results/sweeps/occupation.nc", cores=2)
+    runs = open_dataset(ran.root / "results" / "runs" / OCCUPATION_SCAN / "b020.nc")
+    assert list(runs["run"].values) == ["G20_r0", "G20_r1"]
+    assert runs["kinetic_energy"].sizes["period"] == 8  # the study's length, not the scene's 4
+    occ = open_dataset(ran.root / "results" / "sweeps" / "occupation.nc")
+    assert {d: occ.sizes[d] for d in ("Gamma", "phi", "N", "f", "level")} == {
+        "Gamma": 1, "phi": 1, "N": 1, "f": 1, "level": 3}
+    assert occ.attrs["continuation_dwell_periods"] == 4 and occ.attrs["block_periods"] == 2
+    assert occ.attrs["skip_periods"] == 2 and occ.attrs["bootstrap_draws"] == 20
+    point = occ.isel(Gamma=0, phi=0, N=0, f=0)
+    assert int(point["runs"]) == 2 and int(point["analysed_periods"]) == 2 * (8 - 2)
+    # the shares of the levels and the unresolved time cover the analysed time
+    assert float(point["occupation"].sum() + point["unresolved_time_fraction"]) == pytest.approx(1.0)
+    for name in ("residence_time", "switch_rate", "transition_count", "snapshot_fraction"):
+        assert name in occ
 
 
 def open_dataset_from_bytes(data: bytes):

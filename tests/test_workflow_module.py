@@ -172,7 +172,8 @@ def test_plan_of_the_smoke_config_batches_and_names_files():
         f"results/summaries/f50_N2_phi0.5/b001.nc::G16_r{r}" for r in range(3)]
     targets = plan.targets()
     assert "results/figures/fig8_accuracy_cost.png" in targets
-    assert sum(t.startswith("results/runs/") for t in targets) == len(plan.batches) == 12
+    # 12 batches of the scene's runs and the occupation study's one of long runs
+    assert sum(t.startswith("results/runs/") for t in targets) == len(plan.batches) == 13
     # a sweep up and down for each of the coexistence study's two scans
     assert sorted(t for t in targets if t.startswith("results/continuation/")) == [
         f"results/continuation/coexistence/f50_N{n}_phi0.5/{d}/{stage}.nc" for n in (2, 5) for d in ("down", "up")
@@ -185,7 +186,34 @@ def test_plan_of_the_smoke_config_batches_and_names_files():
 
 def test_the_full_config_plan_is_what_the_readme_says():
     plan = Plan.from_config(merged_config("config.yaml"))
-    assert (len(plan.scenes), len(plan.batches)) == (957, 72)
+    # 957 points of the figures' studies, and the occupation study's 4 N x 36 Gamma long runs in 12 batches
+    assert (len(plan.scenes), len(plan.batches)) == (1101, 84)
+    long = [p for p in plan.scenes if p.length]
+    assert len(long) == 144 and {p.length for p in long} == {(20000, 0)}
+    assert plan.replicas[Point(21, 0.5, 5, 50, (20000, 0))] == 4
+
+
+def test_a_study_s_own_run_length_makes_points_and_scans_of_their_own():
+    """The smoke occupation study's (12, 0.5, 3, 50) is not the scene's 40-period run."""
+    config = merged_config("config.yaml", "smoke.yaml")
+    config["studies"]["coexistence"]["grid"]["N"] = [2, 3]   # the same point at the scene's length
+    plan = Plan.from_config(config)
+    short, long = Point(16, 0.5, 3, 50), Point(16, 0.5, 3, 50, (600, 0))
+    assert plan.scenes[short]["integration"]["periods"] == 40
+    assert plan.scenes[long]["integration"]["periods"] == 600
+    assert plan.scenes[long]["integration"]["transient_periods"] == 0
+    assert scan_id(long) == "f50_N3_phi0.5_p600t0" and plan.batch_of(short) == ("f50_N3_phi0.5", "b001")
+    assert plan.study_replica_files("runs", "occupation") == [
+        f"results/runs/f50_N3_phi0.5_p600t0/b001.nc::G{g}_r{r}" for g in (12, 16) for r in (0, 1)]
+    assert "results/figures/fig11_residence.png" in plan.targets()
+
+
+def test_occupation_runs_shorter_than_a_block_after_the_skip_are_refused():
+    config = merged_config("config.yaml", "smoke.yaml")
+    config["occupation"]["skip_periods"] = 590
+    with pytest.raises(ConfigError, match=r"^studies.occupation.periods = 600: needs at least "
+                                          r"occupation.skip_periods \+ occupation.block_periods = 615"):
+        Plan.from_config(config)
 
 
 # --- schema --------------------------------------------------------------------
@@ -202,6 +230,10 @@ def test_the_configs_pass_the_schema():
      "studies.fig5_energy.grid.Gamma[0].step: 0 is less than or equal to the minimum of 0"),
     (lambda c: c["accuracy"]["steady_state"].pop("periods"),
      "accuracy.steady_state: 'periods' is a required property"),
+    (lambda c: c["studies"]["occupation"].pop("transient_periods"),
+     "studies.occupation: 'transient_periods' is a dependency of 'periods'"),
+    (lambda c: c["occupation"].update(block_periods=0),
+     "occupation.block_periods: 0 is less than the minimum of 1"),
     (lambda c: c.update(limits={"points_per_study": 0}),
      "limits.points_per_study: 0 is less than the minimum of 1"),
 ])

@@ -25,6 +25,7 @@ groups:
   - continuation=sweeps
   - aggregate=finish
   - aggregate_states=finish
+  - aggregate_occupation=finish
   - fit_phase=finish
   - caption=finish
   - fig2_positions=finish
@@ -35,10 +36,12 @@ groups:
   - fig7_phase_diagram_N=finish
   - fig8_accuracy_cost=finish
   - fig9_hysteresis=finish
+  - fig10_occupation=finish
+  - fig11_residence=finish
   - animate_state=finish
   - animate_switch=finish
 group-components:
-  # The smoke config's 12 batches in 3 cluster jobs, so grouping is tested.
+  # The smoke config's 13 batches in 4 cluster jobs, so grouping is tested.
   - points=4
   - sweeps=2
   - finish=40

@@ -43,6 +43,7 @@ groups:
   - continuation=sweeps
   - aggregate=finish
   - aggregate_states=finish
+  - aggregate_occupation=finish
   - fit_phase=finish
   - caption=finish
   - fig2_positions=finish
@@ -53,6 +54,8 @@ groups:
   - fig7_phase_diagram_N=finish
   - fig8_accuracy_cost=finish
   - fig9_hysteresis=finish
+  - fig10_occupation=finish
+  - fig11_residence=finish
   - animate_state=finish
   - animate_switch=finish
 group-components:

@@ -326,6 +326,8 @@ FIGURE_NUMBERS: dict[str, Callable[..., str]] = {
     "fig7_phase_diagram_N": lambda states: phase_diagram_numbers(states, "f"),
     "fig8_accuracy_cost": fig8_numbers,
     "fig9_hysteresis": fig9_numbers,
+    "fig10_occupation": fig10_numbers,
+    "fig11_residence": fig11_numbers,
 }
 """figure -> its numbers, a function of the datasets the caption rule passes in order."""
 

@@ -76,3 +76,29 @@ rule fit_phase:
         sources=SOURCES["analysis"],
     script:
         "../scripts/fit_phase.py"
+
+
+# The occupation study's long runs read as levels and spans: the time in each
+# level, residence times, switches (granpipe.analysis.occupation).
+rule aggregate_occupation:
+    input:
+        checked(lambda wildcards: study_batches("runs", OCCUPATION_STUDY)),
+    output:
+        "results/sweeps/occupation.nc",
+    log:
+        "results/logs/aggregate_occupation.log",
+    benchmark:
+        "results/benchmarks/aggregate_occupation.tsv"
+    conda:
+        "../envs/granpipe.yaml"
+    threads: 1
+    resources:
+        runtime=rule_resources("aggregate")["runtime"],
+        mem_mb=rule_resources("aggregate")["mem_mb"],
+    params:
+        runs=lambda wildcards: PLAN.study_replica_files("runs", OCCUPATION_STUDY),
+        settings=config["occupation"],
+        continuation_dwell_periods=continuation_dwell_periods(),
+        sources=SOURCES["analysis"],
+    script:
+        "../scripts/aggregate_occupation.py"

@@ -10,6 +10,7 @@ from pathlib import Path
 from granpipe.tempfiles import remove_stale_temporaries
 from granpipe.workflow.canonical import canonicalise
 from granpipe.workflow import (
+    OCCUPATION_STUDY,
     STATES_STUDIES,
     SWEEP_STUDIES,
     ConfigError,
@@ -50,9 +51,18 @@ def batch_runs(wildcards):
 
 
 def simulate_runtime(wildcards):
-    """Minutes for a batch: its runs times the per-run estimate."""
+    """Minutes for a batch: the per-run estimate (of a run of 1000 periods)
+    times its runs, each as many times as it has thousands of periods."""
     per_run = rule_resources("simulate")["runtime_per_run"]
-    return math.ceil(per_run * len(PLAN.batch_runs(wildcards.scan, wildcards.bin)))
+    runs = PLAN.batch_runs(wildcards.scan, wildcards.bin).values()
+    thousands = sum(max(1.0, r["scene"]["integration"]["periods"] / 1000) for r in runs)
+    return math.ceil(per_run * thousands)
+
+
+def continuation_dwell_periods():
+    """The coexistence study's continuation step [periods], drawn in Fig. 11."""
+    settings = PLAN.continuations.get("coexistence")
+    return settings["periods_per_step"] if settings else 0
 
 
 def continuation_runtime(wildcards):

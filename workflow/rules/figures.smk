@@ -239,3 +239,61 @@ rule fig9_hysteresis:
         sources=figure_hash("fig9_hysteresis"),
     script:
         "../scripts/fig9_hysteresis.py"
+
+
+rule fig10_occupation:
+    input:
+        occupation=checked("results/sweeps/occupation.nc"),
+        style="matplotlibrc",
+        caption="results/captions/fig10_occupation.rst",
+    output:
+        pdf="results/figures/fig10_occupation.pdf",
+        png=report(
+            "results/figures/fig10_occupation.png",
+            caption="../report/fig10_occupation.rst",
+            category="Figures",
+        ),
+    log:
+        "results/logs/figures/fig10_occupation.log",
+    benchmark:
+        "results/benchmarks/figures/fig10_occupation.tsv"
+    conda:
+        "../envs/granpipe.yaml"
+    threads: 1
+    resources:
+        runtime=rule_resources("figure")["runtime"],
+        mem_mb=rule_resources("figure")["mem_mb"],
+    params:
+        options=config["figures"]["fig10_occupation"],
+        sources=figure_hash("fig10_occupation"),
+    script:
+        "../scripts/fig10_occupation.py"
+
+
+rule fig11_residence:
+    input:
+        occupation=checked("results/sweeps/occupation.nc"),
+        style="matplotlibrc",
+        caption="results/captions/fig11_residence.rst",
+    output:
+        pdf="results/figures/fig11_residence.pdf",
+        png=report(
+            "results/figures/fig11_residence.png",
+            caption="../report/fig11_residence.rst",
+            category="Figures",
+        ),
+    log:
+        "results/logs/figures/fig11_residence.log",
+    benchmark:
+        "results/benchmarks/figures/fig11_residence.tsv"
+    conda:
+        "../envs/granpipe.yaml"
+    threads: 1
+    resources:
+        runtime=rule_resources("figure")["runtime"],
+        mem_mb=rule_resources("figure")["mem_mb"],
+    params:
+        options=config["figures"]["fig11_residence"],
+        sources=figure_hash("fig11_residence"),
+    script:
+        "../scripts/fig11_residence.py"

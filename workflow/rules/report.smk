@@ -16,6 +16,8 @@ CAPTION_DATA = {
     "fig7_phase_diagram_N": ["results/sweeps/fig7_phase_diagram_N_states.nc"],
     "fig8_accuracy_cost": ["results/accuracy/fig8_accuracy_cost.nc"],
     "fig9_hysteresis": ["results/sweeps/coexistence_states.nc"],
+    "fig10_occupation": ["results/sweeps/occupation.nc"],
+    "fig11_residence": ["results/sweeps/occupation.nc"],
 }
 CAPTION_BATCHES = {
     "fig2_positions": study_batches("summaries", "fig2_positions"),

@@ -18,7 +18,7 @@ rule simulate:
     benchmark:
         "results/benchmarks/simulate/{scan}/{bin}.tsv"
     wildcard_constraints:
-        scan=r"f[^/_]+_N\d+_phi[^/_]+",
+        scan=r"f[^/_]+_N\d+_phi[^/_]+(_p\d+t\d+)?",
         bin=r"b\d+",
     conda:
         "../envs/granpipe.yaml"
@@ -57,7 +57,7 @@ rule continuation:
         "results/benchmarks/continuation/{study}/{scan}/{direction}.tsv"
     wildcard_constraints:
         study="|".join(STATES_STUDIES),
-        scan=r"f[^/_]+_N\d+_phi[^/_]+",
+        scan=r"f[^/_]+_N\d+_phi[^/_]+(_p\d+t\d+)?",
         direction="up|down",
     conda:
         "../envs/granpipe.yaml"

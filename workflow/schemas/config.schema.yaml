@@ -4,7 +4,7 @@ description: >-
   scene section is checked key by key by granpipe.scene.Scene.from_dict.
 type: object
 additionalProperties: false
-required: [scene, analysis, replicas, states, batching, studies, accuracy, figures, resources]
+required: [scene, analysis, replicas, states, occupation, batching, studies, accuracy, figures, resources]
 
 $defs:
   period_window:
@@ -43,6 +43,7 @@ $defs:
     type: object
     additionalProperties: false
     required: [grid]
+    dependentRequired: {periods: [transient_periods], transient_periods: [periods]}
     properties:
       grid:
         description: one grid, or a list of grids whose points are joined
@@ -74,6 +75,19 @@ $defs:
           window: {$ref: "#/$defs/period_window", description: "[first, last) periods of a step"}
           energy_window: {$ref: "#/$defs/period_window", description: "[first, last) periods of a step"}
           seeds: {type: boolean}
+      periods:
+        description: >-
+          the length of this study's runs [periods], in place of
+          scene.integration.periods: its points are simulations of their own
+          (the occupation study's long runs); needs transient_periods
+        type: integer
+        minimum: 2
+      transient_periods:
+        description: >-
+          periods before impacts are recorded in this study's runs, in place of
+          scene.integration.transient_periods; needs periods
+        type: integer
+        minimum: 0
       observables:
         description: what this study's points record on top of scene.observables
         type: object
@@ -143,6 +157,18 @@ properties:
     required: [min_state_periods]
     properties:
       min_state_periods: {type: integer, minimum: 1, description: "shortest final state [periods]"}
+  occupation:
+    description: >-
+      how the occupation study's runs are read as levels and spans
+      (granpipe.analysis.occupation.detect_states and occupation_dataset)
+    type: object
+    additionalProperties: false
+    required: [block_periods, skip_periods, bootstrap_draws, seed]
+    properties:
+      block_periods: {type: integer, minimum: 1, description: "periods per block [periods]"}
+      skip_periods: {type: integer, minimum: 0, description: "start-up transient left out [periods]"}
+      bootstrap_draws: {type: integer, minimum: 1, description: "draws of the occupation's block bootstrap"}
+      seed: {type: integer, minimum: 0, description: "the bootstrap's seed"}
   batching:
     type: object
     additionalProperties: false
@@ -153,9 +179,10 @@ properties:
     type: object
     additionalProperties: false
     required: [fig2_positions, fig3_phase, fig4_collisions, fig5_energy,
-               fig6_phase_diagram_phi, fig7_phase_diagram_N, coexistence]
+               fig6_phase_diagram_phi, fig7_phase_diagram_N, coexistence, occupation]
     properties:
       coexistence: {$ref: "#/$defs/study", description: "the states behind Figs. 5 and 9"}
+      occupation: {$ref: "#/$defs/study", description: "long runs behind Figs. 10 and 11"}
       fig2_positions: {$ref: "#/$defs/study"}
       fig3_phase: {$ref: "#/$defs/study"}
       fig4_collisions: {$ref: "#/$defs/study"}
@@ -261,7 +288,8 @@ properties:
     type: object
     additionalProperties: false
     required: [fig2_positions, fig3_phase, fig4_collisions, fig5_energy,
-               fig6_phase_diagram_phi, fig7_phase_diagram_N, fig8_accuracy_cost, fig9_hysteresis]
+               fig6_phase_diagram_phi, fig7_phase_diagram_N, fig8_accuracy_cost, fig9_hysteresis,
+               fig10_occupation, fig11_residence]
     properties:
       fig2_positions:
         type: object
@@ -279,6 +307,8 @@ properties:
       fig7_phase_diagram_N: {type: object, additionalProperties: false}
       fig8_accuracy_cost: {type: object, additionalProperties: false}
       fig9_hysteresis: {type: object, additionalProperties: false}
+      fig10_occupation: {type: object, additionalProperties: false}
+      fig11_residence: {type: object, additionalProperties: false}
   resources:
     type: object
     additionalProperties: false

@@ -865,3 +865,30 @@ def occupation_from_runs(runs: Iterable[xr.Dataset], **options) -> xr.Dataset:
     for run in runs:
         points.setdefault(point_of(run), []).extend(states_of_replicas(run, **options))
     return occupation_dataset(points)
+
+
+DETECT_VARIABLES = ("kinetic_energy", "elastic_energy", "impact_count", "largest_impact_phase")
+"""The variables of a run that :func:`detect_states` reads."""
+
+
+def occupation_from_references(refs: Iterable[str], draws: int = BOOTSTRAP_DRAWS, seed: int = 0,
+                               attrs: Mapping[str, object] | None = None, **options) -> xr.Dataset:
+    """:func:`occupation_dataset` of the runs ``file::name`` of a study's batch files
+    (granpipe.batchfile), each file loaded once and each run unpacked with only
+    :data:`DETECT_VARIABLES`, read as blocks and dropped before the next: the
+    memory of the workflow's ``aggregate_occupation`` is one batch file, not a
+    study. ``options``: those of :func:`detect_states` (block_periods, skip_periods)."""
+    from granpipe import batchfile
+
+    by_file: dict[str, list[str]] = {}
+    for ref in refs:
+        path, name = batchfile.split_reference(ref)
+        if name is None:
+            raise ValueError(f"{ref}: not a run of a batch file (file::name)")
+        by_file.setdefault(str(path), []).append(name)
+    points: dict[tuple[float, float, int, float], list[RunStates]] = {}
+    for path, names in by_file.items():    # one file at a time: each loaded once
+        for name in names:
+            run = batchfile.open_run(path, name, variables=DETECT_VARIABLES)
+            points.setdefault(point_of(run), []).append(detect_states(run, **options))
+    return occupation_dataset(points, draws=draws, seed=seed, attrs=attrs)

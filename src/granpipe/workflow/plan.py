@@ -11,6 +11,10 @@ value changes only its own bin's jobs.
 A point holds the most replicas any of its studies asks for (``replicas``,
 default 1): replica 0 starts from the paper's start and is the paper's
 protocol, replicas r > 0 from seeded random starts (granpipe.starts). A study
+that sets ``periods`` and ``transient_periods`` (the occupation study's long
+runs) has points of its own length (:attr:`Point.length`), simulated apart
+from the same (Gamma, phi, N, f) of other studies, in scans named
+``..._p<periods>t<transient>``. A study
 with a ``continuation`` also sweeps each of its scans along Gamma, one job per
 scan and direction (:class:`Sweep`): each step continues from the previous
 one's final state, and with ``seeds`` every state that the replicas found at
@@ -32,6 +36,8 @@ results/sweeps/<study>.nc                            replica 0 of a study's
                                                      points on the grid
 results/sweeps/<study>_states.nc                     the states of a study's
                                                      replicas and sweeps
+results/sweeps/occupation.nc                         the occupation study's
+                                                     levels, residence times
 results/figures/<figure>.pdf, .png                   the figures
 ===================================================  =========================
 """
@@ -51,8 +57,11 @@ SWEEP_STUDIES = ("fig3_phase", "fig5_energy")
 """Studies aggregated into a sweep of the paper's protocol (results/sweeps/<study>.nc)."""
 STATES_STUDIES = ("coexistence", "fig6_phase_diagram_phi", "fig7_phase_diagram_N")
 """Studies whose states are tabulated (results/sweeps/<study>_states.nc)."""
+OCCUPATION_STUDY = "occupation"
+"""The study of long runs read as levels (results/sweeps/occupation.nc, Figs. 10-11)."""
 FIGURES = ("fig2_positions", "fig3_phase", "fig4_collisions", "fig5_energy",
-           "fig6_phase_diagram_phi", "fig7_phase_diagram_N", "fig8_accuracy_cost", "fig9_hysteresis")
+           "fig6_phase_diagram_phi", "fig7_phase_diagram_N", "fig8_accuracy_cost", "fig9_hysteresis",
+           "fig10_occupation", "fig11_residence")
 STAGES = ("runs", "summaries")
 """The per-batch stages: one file per batch, its runs along ``run``."""
 REFERENCE_SEPARATOR = "::"
@@ -65,31 +74,49 @@ class Point(NamedTuple):
     phi: float
     N: int
     f: float
+    length: tuple[int, ...] = ()
+    """(periods, transient_periods) of a study that sets its runs' length (the
+    occupation study's long runs), () for the scene's: a point of another
+    length is another simulation, in batches of its own (:func:`scan_id`)."""
 
 
-def grid_points(grid: Mapping | Sequence[Mapping], where: str, limit: int) -> list[Point]:
+AXES = ("Gamma", "phi", "N", "f")
+"""A grid's axes: the fields of :class:`Point` that a study's grid spans."""
+
+
+def grid_points(grid: Mapping | Sequence[Mapping], where: str, limit: int,
+                length: tuple[int, ...] = ()) -> list[Point]:
     """The points of a grid (the product of its axes) or of a list of grids,
-    sorted; a grid of more than ``limit`` points is refused before any is made."""
+    sorted; a grid of more than ``limit`` points is refused before any is made.
+    ``length``: the points' :attr:`Point.length`."""
     if not isinstance(grid, Mapping):
         if not grid:
             raise ConfigError(f"{where}: the list of grids is empty")
-        points = sorted({p for i, part in enumerate(grid) for p in grid_points(part, key(where, i), limit)})
+        points = sorted({p for i, part in enumerate(grid)
+                         for p in grid_points(part, key(where, i), limit, length)})
         if len(points) > limit:
             raise ConfigError(f"{where}: {len(points)} points, more than limits.points_per_study = {limit}")
         return points
-    axes = {name: axis_values(grid[name], key(where, name), limit) for name in Point._fields}
+    axes = {name: axis_values(grid[name], key(where, name), limit) for name in AXES}
     axes["N"] = as_counts(axes["N"])
     count = math.prod(len(values) for values in axes.values())
     if count > limit:
-        sizes = " x ".join(f"{len(axes[name])} {name}" for name in Point._fields)
+        sizes = " x ".join(f"{len(axes[name])} {name}" for name in AXES)
         raise ConfigError(f"{where}: {count} points ({sizes}), more than "
                           f"limits.points_per_study = {limit}; raise the limit if you mean it")
-    return [Point(Gamma, phi, N, f) for f in axes["f"] for N in axes["N"]
+    return [Point(Gamma, phi, N, f, length) for f in axes["f"] for N in axes["N"]
             for phi in axes["phi"] for Gamma in axes["Gamma"]]
 
 
+def study_length(study: Mapping[str, Any]) -> tuple[int, ...]:
+    """(periods, transient_periods) of a study that sets its runs' length, else ()."""
+    if "periods" not in study:
+        return ()
+    return int(study["periods"]), int(study["transient_periods"])
+
+
 def study_points(studies: Mapping[str, Mapping], limit: int) -> dict[str, list[Point]]:
-    return {name: grid_points(study["grid"], key("studies", name, "grid"), limit)
+    return {name: grid_points(study["grid"], key("studies", name, "grid"), limit, study_length(study))
             for name, study in studies.items()}
 
 
@@ -119,6 +146,8 @@ def point_scene(base: Mapping[str, Mapping], point: Point, requests: Sequence[Ma
     data["tube"] = {"phi": point.phi}
     data.setdefault("drive", {}).update(Gamma=point.Gamma, frequency_Hz=point.f)
     data.setdefault("observables", {}).update(merge_observables(requests))
+    if point.length:
+        data.setdefault("integration", {}).update(zip(("periods", "transient_periods"), point.length))
     return Scene.from_dict(data).to_dict()
 
 
@@ -143,11 +172,14 @@ def point_scenes(config: Mapping, points_of: Mapping[str, Sequence[Point]]) -> d
 
 
 def point_label(point: Point) -> str:
-    return ", ".join(f"{name} = {value:g}" for name, value in point._asdict().items())
+    label = ", ".join(f"{name} = {getattr(point, name):g}" for name in AXES)
+    return label + (f", {point.length[0]} periods" if point.length else "")
 
 
 def scan_id(point: Point) -> str:
-    return f"f{point.f:g}_N{point.N}_phi{point.phi:g}"
+    """f50_N5_phi0.5; a study's own run length adds _p<periods>t<transient periods>."""
+    length = f"_p{point.length[0]}t{point.length[1]}" if point.length else ""
+    return f"f{point.f:g}_N{point.N}_phi{point.phi:g}{length}"
 
 
 def bin_id(point: Point, bin_width: float) -> str:
@@ -167,6 +199,18 @@ def batch_file(stage: str, scan: str, bin: str) -> str:
 def checkpoint_folder(output: str) -> str:
     """Where the job making ``output`` (a results/ file) keeps its finished runs."""
     return "results/checkpoints/" + output.removeprefix("results/").removesuffix(".nc")
+
+
+def check_occupation_runs(config: Mapping) -> None:
+    """The occupation study's runs must hold a block after the skipped start-up."""
+    study = config["studies"][OCCUPATION_STUDY]
+    periods = study.get("periods", config["scene"]["integration"]["periods"])
+    settings = config["occupation"]
+    needed = settings["skip_periods"] + settings["block_periods"]
+    if periods < needed:
+        raise ConfigError(f"studies.{OCCUPATION_STUDY}.periods = {periods}: needs at least "
+                          f"occupation.skip_periods + occupation.block_periods = {needed}, "
+                          "so that a run holds one block to read")
 
 
 @dataclass(frozen=True)
@@ -200,6 +244,7 @@ class Plan:
         every point's scene and the analysis windows; ConfigError otherwise."""
         points_of = study_points(config["studies"], points_per_study_limit(config))
         scenes = point_scenes(config, points_of)
+        check_occupation_runs(config)
         for periods, transient in {(s["integration"]["periods"], s["integration"]["transient_periods"])
                                    for s in scenes.values()}:
             check_analysis_windows(config["analysis"], periods, transient)
