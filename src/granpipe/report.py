@@ -224,7 +224,7 @@ def _top_shares(p: xr.Dataset, n_grains: int) -> str:
     share = p["occupation"].values[: n_grains + 1]
     low, high = p["occupation_low"].values, p["occupation_high"].values
     top = [int(k) for k in np.argsort(-np.nan_to_num(share))[:2] if share[k] > 0]
-    return ", ".join(f"{mode_name(k)} {_interval(100 * share[k], 100 * low[k], 100 * high[k])} %" for k in top)
+    return ", ".join(f"{mode_name(k)} {_interval(100 * share[k], 100 * low[k], 100 * high[k], 3)} %" for k in top)
 
 
 def fig10_numbers(occ: xr.Dataset) -> str:
@@ -260,7 +260,8 @@ def fig11_numbers(occ: xr.Dataset) -> str:
                                                      for g, b in quiet) if quiet else "; a switch at every point")
         lines.append(text)
     dwell = occ.attrs.get("continuation_dwell_periods")
-    tail = f" The continuation step is {dwell} periods." if dwell is not None else ""
+    # a paragraph of its own: text right after a bullet list breaks the rst
+    tail = f"\nThe continuation step is {number(float(dwell), 3)} periods." if dwell is not None else ""
     return ("Mean residence times (exponential fit with censoring, exact 95 % intervals):\n\n"
             + bullets(lines) + tail + "\n")
 

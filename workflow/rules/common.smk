@@ -51,12 +51,10 @@ def batch_runs(wildcards):
 
 
 def simulate_runtime(wildcards):
-    """Minutes for a batch: the per-run estimate (of a run of 1000 periods)
-    times its runs, each as many times as it has thousands of periods."""
+    """Minutes for a batch: its runs times the per-run estimate (the occupation
+    study's long runs too: 20,000 periods at N = 5, 50 Hz cost about 8 s)."""
     per_run = rule_resources("simulate")["runtime_per_run"]
-    runs = PLAN.batch_runs(wildcards.scan, wildcards.bin).values()
-    thousands = sum(max(1.0, r["scene"]["integration"]["periods"] / 1000) for r in runs)
-    return math.ceil(per_run * thousands)
+    return math.ceil(per_run * len(PLAN.batch_runs(wildcards.scan, wildcards.bin)))
 
 
 def continuation_dwell_periods():
