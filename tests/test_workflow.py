@@ -305,6 +305,16 @@ def test_the_occupation_study_is_batches_of_its_own_aggregate_and_two_figures(do
         ("caption", "figure=fig10_occupation"): 1, ("caption", "figure=fig11_residence"): 1})
 
 
+def test_the_smoke_config_plans_the_occupation_study(tmp_path):
+    """CI's smoke run makes occupation.nc from one batch of long runs, and Figs. 10-11."""
+    work = Workflow.create(tmp_path, yaml.safe_load((REPO / "config" / "smoke.yaml").read_text()))
+    planned = work.planned()
+    assert planned[("simulate", "scan=f50_N3_phi0.5_p600t0, bin=b001")] == 1
+    for job in (("aggregate_occupation", ""), ("fig10_occupation", ""), ("fig11_residence", ""),
+                ("caption", "figure=fig10_occupation"), ("caption", "figure=fig11_residence")):
+        assert planned[job] == 1, job
+
+
 def test_occupation_block_settings_rerun_only_the_occupation_analysis(done):
     done.write_config(with_change(TINY, lambda c: c["occupation"].update(block_periods=3)))
     assert set(done.planned()) == {("aggregate_occupation", ""), ("fig10_occupation", ""),
@@ -365,9 +375,13 @@ def test_smoke_config_runs_end_to_end(tmp_path):
     work = Workflow.create(tmp_path, yaml.safe_load((REPO / "config" / "smoke.yaml").read_text()))
     work.snakemake(cores=2)
     for name in ("fig2_positions", "fig3_phase", "fig4_collisions", "fig5_energy",
-                 "fig6_phase_diagram_phi", "fig7_phase_diagram_N", "fig8_accuracy_cost", "fig9_hysteresis"):
+                 "fig6_phase_diagram_phi", "fig7_phase_diagram_N", "fig8_accuracy_cost", "fig9_hysteresis",
+                 "fig10_occupation", "fig11_residence"):
         for ext in ("pdf", "png"):
             assert (tmp_path / "results" / "figures" / f"{name}.{ext}").stat().st_size > 0
+    occ = open_dataset(tmp_path / "results" / "sweeps" / "occupation.nc")
+    assert (occ.sizes["Gamma"], occ.sizes["N"], occ.sizes["level"]) == (2, 1, 4)  # N = 3: levels 0..3
+    assert (occ["runs"].values == 2).all() and (occ["run_periods"].values == 600).all()
     # Gamma = 20 serves Figs. 2 to 6: one run, recording what Figs. 2 and 4 both asked for
     shared = tmp_path / "results" / "runs" / "f50_N5_phi0.5" / "b002.nc"  # bins of width 10
     observables = json.loads(open_dataset(f"{shared}::{RUN}").attrs["scene"])["observables"]
