@@ -188,6 +188,19 @@ def done(done_template, tmp_path):
     return done_template.copy(tmp_path)
 
 
+def smoke_config() -> dict:
+    """config/smoke.yaml over config/config.yaml, merged key by key as Snakemake merges --configfile."""
+    def merge(into, extra):
+        for k, v in extra.items():
+            if isinstance(v, dict) and isinstance(into.get(k), dict):
+                merge(into[k], v)
+            else:
+                into[k] = v
+    config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+    merge(config, yaml.safe_load((REPO / "config" / "smoke.yaml").read_text()))
+    return config
+
+
 def with_change(config: dict, change) -> dict:
     config = yaml.safe_load(yaml.safe_dump(config))
     change(config)
@@ -289,6 +302,9 @@ def test_a_longer_continuation_step_reruns_the_sweeps_only(done):
     expected.update({("aggregate_states", "study=coexistence"): 1, ("fig5_energy", ""): 1,
                      ("fig9_hysteresis", ""): 1, ("caption", "figure=fig5_energy"): 1,
                      ("caption", "figure=fig9_hysteresis"): 1})
+    # the step is occupation.nc's continuation_dwell_periods, Fig. 11's dashed line: not its runs
+    expected.update({("aggregate_occupation", ""): 1, ("fig10_occupation", ""): 1, ("fig11_residence", ""): 1,
+                     ("caption", "figure=fig10_occupation"): 1, ("caption", "figure=fig11_residence"): 1})
     assert done.planned() == expected
 
 
@@ -307,7 +323,7 @@ def test_the_occupation_study_is_batches_of_its_own_aggregate_and_two_figures(do
 
 def test_the_smoke_config_plans_the_occupation_study(tmp_path):
     """CI's smoke run makes occupation.nc from one batch of long runs, and Figs. 10-11."""
-    work = Workflow.create(tmp_path, yaml.safe_load((REPO / "config" / "smoke.yaml").read_text()))
+    work = Workflow.create(tmp_path, smoke_config())
     planned = work.planned()
     assert planned[("simulate", "scan=f50_N3_phi0.5_p600t0, bin=b001")] == 1
     for job in (("aggregate_occupation", ""), ("fig10_occupation", ""), ("fig11_residence", ""),
@@ -372,7 +388,7 @@ def test_reordered_and_reformatted_config_reruns_nothing(tmp_path):
 @pytest.mark.slow
 def test_smoke_config_runs_end_to_end(tmp_path):
     """The CI smoke workflow, for real: every rule runs and every figure appears."""
-    work = Workflow.create(tmp_path, yaml.safe_load((REPO / "config" / "smoke.yaml").read_text()))
+    work = Workflow.create(tmp_path, smoke_config())
     work.snakemake(cores=2)
     for name in ("fig2_positions", "fig3_phase", "fig4_collisions", "fig5_energy",
                  "fig6_phase_diagram_phi", "fig7_phase_diagram_N", "fig8_accuracy_cost", "fig9_hysteresis",
