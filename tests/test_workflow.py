@@ -684,20 +684,28 @@ def test_a_write_past_a_file_size_limit_names_the_file_leaves_nothing_and_the_ne
     could not write, no partial or temporary file is left under results/, and
     the next run with room makes the batch."""
     target = REAL_TARGETS[1].replace("summaries", "runs")
-    # once with room, so that numba's cache in this copy holds the kernels (its own
-    # save would fail first: a traceback of numba's, left alone here)
+    outputs = [ran.root / output for output in (target, REAL_TARGETS[1])]
+
+    def make_anew():
+        # the batch's files are update() outputs: the job would reuse their runs, and
+        # Snakemake copies them aside before it (a copy that would meet the limit first)
+        for output in outputs:
+            output.unlink()
+
+    # once with room and simulating, so that numba's cache in this copy holds the
+    # kernels (its own save would fail first: a traceback of numba's, left alone here)
+    make_anew()
     ran.snakemake("--forcerun", target, "--", target)
     made = open_run(ran.root / target, RUN)
-    # the batch is an update() output, which Snakemake copies aside before a job:
-    # under the limit its own copy would fail first, so the batch is made anew
-    (ran.root / target).unlink()
+    make_anew()
     command = [sys.executable, "-m", "snakemake", "--cores", "1", "--forcerun", target, "--", target]
     proc = subprocess.run(command, cwd=ran.root, env=ran.env(), capture_output=True, text=True,
                           preexec_fn=_file_size_limited(200_000), timeout=600)
     log_path = ran.root / "results" / "logs" / "simulate" / "f50_N5_phi0.5" / "b020.log"
     assert proc.returncode != 0 and log_path.exists(), (proc.stdout + proc.stderr)[-3000:]
     log = log_path.read_text()
-    assert "cannot be written" in log and "ulimit -f" in log and ".nc: cannot be written" in log, log[-3000:]
+    # the first file that meets the limit: the run's checkpoint, or a batch file
+    assert re.search(r"results/\S+\.(ckpt|nc): cannot be written", log) and "ulimit -f" in log, log[-3000:]
     results = ran.root / "results"
     assert not list(results.glob("**/.*.tmp")), list(results.glob("**/.*.tmp"))
     for path in results.glob("**/*.nc"):   # every file that is there is whole

@@ -48,7 +48,7 @@ import numpy as np
 import xarray as xr
 
 from granpipe import __version__
-from granpipe.tempfiles import temporary_path
+from granpipe.tempfiles import temporary_path, write_error
 
 RUN_DIM = "run"
 REFERENCE_SEPARATOR = "::"
@@ -446,6 +446,9 @@ def save_checkpoint(folder: str | Path, key: str, parts: Mapping[str, xr.Dataset
         with open(tmp, "wb") as file:
             file.write(CHECKPOINT_MAGIC + len(header).to_bytes(8, "little") + header + payload)
         os.replace(tmp, path)
+    except OSError as err:   # a full file system, a file-size limit: say which file
+        Path(tmp).unlink(missing_ok=True)
+        raise write_error(path, err) from err
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

@@ -340,7 +340,7 @@ def _occupation_table(rows: list[dict]) -> str:
     for row in rows:
         parts = []
         for lv in row["levels"]:
-            if row["no_switch"]:
+            if row["no_switch"] or not lv["residence_time"] < float("inf"):   # no exit from it seen
                 residence = f"> {lv['residence_time_lower_bound']:.0f}"
             else:
                 residence = f"{lv['residence_time']:.0f} [{lv['residence_time_low']:.0f}, {lv['residence_time_high']:.0f}]"
