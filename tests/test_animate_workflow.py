@@ -15,6 +15,7 @@ from granpipe.simulate import simulate
 from granpipe.starts import replica_scene
 from granpipe.workflow import ConfigError, Plan
 from granpipe.workflow.animations import check_animations, clip_names, state_clips, targets
+from granpipe.workflow.plan import FIGURES
 from test_analysis_states import LATE_SWITCH, LOCKED2, LOCKED3, summary_of
 from test_analysis_synthetic import synthetic_scene
 from test_workflow import TINY, Workflow
@@ -127,7 +128,7 @@ def test_the_workflow_plans_a_clip_per_state_a_switch_and_a_caption_per_figure(t
     jobs = work.planned()
     assert jobs[("animate_state", "clip=fig2_positions_G20")] == 1
     assert jobs[("animate_switch", "")] == 1
-    assert sum(rule == "caption" for rule, _ in jobs) == 8
+    assert sum(rule == "caption" for rule, _ in jobs) == len(FIGURES)
     # without the section, no clips
     work.write_config(copy.deepcopy(TINY))
     assert not any(rule.startswith("animate") for rule, _ in work.planned())
