@@ -28,6 +28,7 @@ import yaml
 
 from granpipe.batchfile import open_run
 from granpipe.datasets import open_dataset
+from granpipe.kernels import cache_root
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -73,12 +74,11 @@ TINY = {
 class Workflow:
     """A copy of the workflow and the package in a scratch folder."""
 
-    def __init__(self, root: Path, numba_cache: Path | None = None):
+    def __init__(self, root: Path):
         self.root = root
-        self.numba_cache = numba_cache  # shared by the tests that simulate, so they compile once
 
     @classmethod
-    def create(cls, root: Path, config: dict, numba_cache: Path | None = None) -> "Workflow":
+    def create(cls, root: Path, config: dict) -> "Workflow":
         for name in ("Snakefile", "matplotlibrc"):
             shutil.copy(REPO / name, root / name)
         shutil.copytree(REPO / "workflow", root / "workflow")
@@ -86,20 +86,19 @@ class Workflow:
         shutil.copytree(REPO / "src" / "granpipe", root / "src" / "granpipe",
                         ignore=shutil.ignore_patterns("__pycache__"))
         (root / "config").mkdir()
-        work = cls(root, numba_cache)
+        work = cls(root)
         work.write_config(config)
         return work
 
     def copy(self, root: Path) -> "Workflow":
         """The same workflow, outputs and provenance (mtimes kept) elsewhere."""
         shutil.copytree(self.root, root, dirs_exist_ok=True)
-        return Workflow(root, self.numba_cache)
+        return Workflow(root)
 
     def env(self) -> dict:
-        env = dict(os.environ, PYTHONPATH=str(self.root / "src"))
-        if self.numba_cache:
-            env["NUMBA_CACHE_DIR"] = str(self.numba_cache)
-        return env
+        # the tests' own kernel cache, not the copy's results/.numba: the kernels of
+        # every copy of the sources share it (granpipe.kernels), so a copy compiles nothing
+        return dict(os.environ, PYTHONPATH=str(self.root / "src"), NUMBA_CACHE_DIR=str(cache_root()))
 
     def write_config(self, config: dict) -> None:
         (self.root / "config" / "config.yaml").write_text(yaml.safe_dump(config))
@@ -157,28 +156,21 @@ def done_template(tmp_path_factory):
     return work
 
 
-@pytest.fixture(scope="module")
-def numba_cache(tmp_path_factory):
-    return tmp_path_factory.mktemp("numba")
-
-
 # Two batches simulated and summarised for real (verlet, 4 periods: seconds).
 REAL_TARGETS = ("results/summaries/f50_N5_phi0.5/b016.nc", "results/summaries/f50_N5_phi0.5/b020.nc")
 RUN = "G20_r0"  # replica 0 of the point Gamma = 20 in its batch file
 
 
 @pytest.fixture(scope="module")
-def ran_template(tmp_path_factory, numba_cache):
-    work = Workflow.create(tmp_path_factory.mktemp("ran"), TINY, numba_cache)
+def ran_template(tmp_path_factory):
+    work = Workflow.create(tmp_path_factory.mktemp("ran"), TINY)
     work.snakemake(*REAL_TARGETS, cores=2)
     return work
 
 
 @pytest.fixture
 def ran(ran_template):
-    """A fresh copy of the ran template, always in the same folder: numba keys its
-    cache by the source files' paths, so a copy elsewhere compiled every kernel
-    variant it ran again (about 10 CPU-seconds each)."""
+    """A fresh copy of the ran template."""
     root = ran_template.root.parent / "ran-copy"
     shutil.rmtree(root, ignore_errors=True)
     return ran_template.copy(root)
@@ -604,8 +596,7 @@ def test_killed_job_leaves_no_output_and_only_it_reruns(how, tmp_path):
     slow = {**TINY["scene"]["integration"], "dt_s": 1.0e-8, "periods": 100}
     work = Workflow.create(tmp_path, {**TINY, "scene": {**TINY["scene"], "integration": slow}})
     target = "results/runs/f50_N5_phi0.5/b020.nc"
-    env = dict(os.environ, PYTHONPATH=str(work.root / "src"), NUMBA_CACHE_DIR=str(tmp_path / "numba"))
-    proc = subprocess.Popen([sys.executable, "-m", "snakemake", "--cores", "1", target], cwd=work.root, env=env,
+    proc = subprocess.Popen([sys.executable, "-m", "snakemake", "--cores", "1", target], cwd=work.root, env=work.env(),
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     log = work.root / "results" / "logs" / "simulate" / "f50_N5_phi0.5" / "b020.log"
     deadline = time.monotonic() + 120
@@ -643,8 +634,7 @@ def test_a_job_killed_mid_batch_keeps_its_finished_runs_and_damages_nothing(tmp_
     work = Workflow.create(tmp_path, config)
     target = "results/runs/f50_N5_phi0.5/b020.nc"
     checkpoints = work.root / "results" / "checkpoints" / "runs" / "f50_N5_phi0.5" / "b020"
-    env = dict(work.env(), NUMBA_CACHE_DIR=str(tmp_path / "numba"))
-    proc = subprocess.Popen([sys.executable, "-m", "snakemake", "--cores", "1", target], cwd=work.root, env=env,
+    proc = subprocess.Popen([sys.executable, "-m", "snakemake", "--cores", "1", target], cwd=work.root, env=work.env(),
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     deadline = time.monotonic() + 300
     while not list(checkpoints.glob("*.ckpt")) and proc.poll() is None and time.monotonic() < deadline:

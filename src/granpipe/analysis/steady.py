@@ -48,6 +48,8 @@ import numpy as np
 import xarray as xr
 from numba import njit
 
+import granpipe.kernels  # noqa: F401  (before @njit below: the package's shared numba cache)
+
 PENALTY_SCALE = 3.0
 """Multiplies the BIC-like penalty; larger finds fewer switches."""
 

@@ -1,13 +1,14 @@
 """numba kernels: integrators and recorders over arrays (see layout.py).
 
-numba keys a cached function by its own file's modification time, not by the
-files of the functions it calls or inlines, nor by the module constants it
-compiles in: an edit of recorders.py would leave verlet.py's cached variants,
-with the old recorders compiled in, in use. So the cache lives in a folder
-named after a digest of every kernel source and of physics.py (whose Hertz
-constants the contact law compiles in): any edit compiles afresh, and a
-checkout that leaves the sources as they were finds its cache again. The root is NUMBA_CACHE_DIR where set (the
-workflow sets results/.numba), else the user's cache folder
+numba keys a cached function by its own file, not by the files of the
+functions it calls or inlines, nor by the module constants it compiles in: an
+edit of recorders.py would leave verlet.py's cached variants, with the old
+recorders compiled in, in use. So the cache lives in a folder named after a
+digest of every kernel source and of physics.py (whose Hertz constants the
+contact law compiles in): any edit compiles afresh, and any checkout or copy
+of the same sources, wherever it lies, finds its cache again (numba alone
+would key it by the folder's path as well). The root is NUMBA_CACHE_DIR where
+set (the workflow sets results/.numba), else the user's cache folder
 ($XDG_CACHE_HOME or ~/.cache)/granpipe/numba; where neither is writable,
 numba's own default applies. A profiled build (GRANPIPE_KERNEL_PROFILE=1,
 :mod:`granpipe.kernels.probes`) compiles its probes' counter address in, so it
@@ -21,11 +22,13 @@ import shutil
 import tempfile
 from pathlib import Path
 
+from numba.core import caching as _numba_caching
 from numba.core import config as _numba_config
 from numba.core.cpu import CPUTargetOptions
 
 KERNEL_DIR = Path(__file__).parent
-COMPILED_IN = (KERNEL_DIR.parent / "physics.py",)
+PACKAGE_DIR = KERNEL_DIR.parent
+COMPILED_IN = (PACKAGE_DIR / "physics.py",)
 """Sources outside the kernel folder whose values the kernels compile in."""
 
 
@@ -47,23 +50,61 @@ def cache_root(environ=os.environ) -> Path:
     return Path(user_cache) / "granpipe" / "numba"
 
 
-def _use_cache_folder() -> None:
+def _use_cache_folder(digest: str) -> str | None:
+    """Point numba at the cache folder; the digest folder where it is used."""
     if os.environ.get("GRANPIPE_KERNEL_PROFILE", "") == "1":
         folder = tempfile.mkdtemp(prefix="granpipe-profiled-kernels-")
         atexit.register(shutil.rmtree, folder, True)
         _numba_config.CACHE_DIR = folder
-        return
-    folder = cache_root() / f"kernels-{sources_digest()}"
+        return None
+    folder = cache_root() / f"kernels-{digest}"
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError:
-        return  # not writable: numba's own default
-    if os.access(folder, os.W_OK):
-        # read by numba when each @njit(cache=True) below is decorated
-        _numba_config.CACHE_DIR = str(folder)
+        return None  # not writable: numba's own default
+    if not os.access(folder, os.W_OK):
+        return None
+    # read by numba when each @njit(cache=True) below is decorated
+    _numba_config.CACHE_DIR = str(folder)
+    return str(folder)
 
 
-_use_cache_folder()
+def _share_cache_between_copies(digest_folder: str, digest: str) -> None:
+    """numba files a function's cache under a hash of its source folder's path, so
+    a second checkout, a worktree or a test's copy of the package compiled
+    everything again (the event kernel alone takes about a minute). The digest
+    folder already names the kernel sources' content, so in it the compiled
+    functions of every copy of the package share one cache: a locator without the
+    path, whose freshness stamp for a kernel is that digest (a kernel inlines the
+    others) and elsewhere numba's own stamp of the file."""
+    base = getattr(_numba_caching, "UserProvidedCacheLocator", None) \
+        or getattr(_numba_caching, "_UserProvidedCacheLocator", None)
+    impl = getattr(_numba_caching, "CacheImpl", None) or getattr(_numba_caching, "_CacheImpl", None)
+    if base is None or not hasattr(impl, "_locator_classes"):
+        return  # another numba layout: its own path-keyed locators apply
+
+    class SourcesDigestLocator(base):
+        def __init__(self, py_func, py_file):
+            super().__init__(py_func, py_file)
+            folder = Path(py_file).parent.relative_to(PACKAGE_DIR)
+            self._cache_path = str(Path(digest_folder) / ("" if folder == Path("kernels") else folder))
+
+        def get_source_stamp(self):
+            return digest if Path(self._py_file).parent == KERNEL_DIR else super().get_source_stamp()
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            if PACKAGE_DIR not in Path(py_file).parents or _numba_config.CACHE_DIR != digest_folder:
+                return None
+            return super().from_function(py_func, py_file)
+
+    impl._locator_classes = [SourcesDigestLocator, *impl._locator_classes]
+
+
+_digest = sources_digest()
+_digest_folder = _use_cache_folder(_digest)
+if _digest_folder:
+    _share_cache_between_copies(_digest_folder, _digest)
 
 
 # Kernel helpers that take arrays are compiled without numba's reference
