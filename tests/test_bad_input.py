@@ -38,7 +38,6 @@ import shutil
 import subprocess
 import sys
 import tempfile
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -824,18 +823,27 @@ def workflow_outcomes(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def workflow_cli_outcomes(tmp_path_factory):
-    """Every workflow cell through the real `snakemake -n`, two at a time, each in its
-    own copy: (exit status, output)."""
+    """Every workflow cell through Snakemake's console entry point (`snakemake -n
+    -j1 --configfile`), each in its own copy and process, two at a time, forked
+    from one that imported Snakemake once (tests/snakemake_cli_runs.py):
+    (exit status, output)."""
     _workflow_fixture_guard()
-    base = tmp_path_factory.mktemp("workflows")
+    return _forked_dry_runs(tmp_path_factory.mktemp("workflows"), WORKFLOW_CASES)
 
-    def run(item):
-        i, (name, config) = item
-        proc = _dry_run(_workflow_copy(base / f"w{i}"), config)
-        return name, (proc.returncode, proc.stdout + proc.stderr)
 
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        return dict(pool.map(run, enumerate(WORKFLOW_CASES.items())))
+def _forked_dry_runs(base: Path, configs: dict[str, dict]) -> dict[str, list]:
+    """{name: [exit status, output]} of `snakemake -n -j1 --configfile` of each
+    config in a workflow copy of its own (base/w0, w1, ...), as _dry_run does,
+    through tests/snakemake_cli_runs.py."""
+    cases = {}
+    for i, (name, config) in enumerate(configs.items()):
+        work = _workflow_copy(base / f"w{i}")
+        (work / "bad.yaml").write_text(yaml.safe_dump(config, allow_unicode=True))
+        cases[name] = [str(work), "-n", "-j1", "--configfile", str(work / "bad.yaml")]
+    (base / "cases.json").write_text(json.dumps(cases))
+    subprocess.run([sys.executable, str(ROOT / "tests" / "snakemake_cli_runs.py"), str(base / "cases.json"),
+                    str(base / "results.json")], check=True, timeout=900, capture_output=True)
+    return json.loads((base / "results.json").read_text())
 
 
 def test_workflow_accepts_smoke_config(tmp_path):
@@ -919,3 +927,25 @@ def test_workflow_rejects_non_yaml_config(tmp_path):
     assert proc.returncode != 0
     # snakemake's own message; it does not name the file
     assert "not valid JSON or YAML" in proc.stdout + proc.stderr
+
+
+@pytest.mark.slow
+def test_the_forked_entry_point_prints_what_the_command_prints(tmp_path):
+    """tests/snakemake_cli_runs.py against the installed `snakemake` script, for a
+    refused cell and the accepted smoke config: the same exit status and output."""
+    _workflow_fixture_guard()
+    configs = {"bad": _with(*TABLE["Gamma=1e300"].workflow), "good": _smoke_config()}
+    forked = _forked_dry_runs(tmp_path, configs)
+
+    def job_stats(output: str) -> list[str]:
+        """A dry run's table of jobs per rule (its job list comes in set order)."""
+        lines = output.splitlines()
+        first = lines.index("Job stats:")
+        return lines[first:lines.index("", first)]
+
+    refused = _dry_run(tmp_path / "w0", configs["bad"])
+    assert forked["bad"] == [refused.returncode, refused.stdout + refused.stderr]
+    accepted = _dry_run(tmp_path / "w1", configs["good"])
+    assert forked["good"][0] == accepted.returncode
+    assert job_stats(forked["good"][1]) == job_stats(accepted.stdout + accepted.stderr)
+    assert forked["bad"][0] != 0 and forked["good"][0] == 0
