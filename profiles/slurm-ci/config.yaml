@@ -42,9 +42,11 @@ groups:
   - animate_switch=finish
 group-components:
   # The smoke config's 13 batches in 4 cluster jobs, so grouping is tested.
+  # The finishing stage's parts 5 to a job: several jobs share the node's two
+  # CPUs (one job of all ran its 30 short jobs in series, 3 of the test's 5 min).
   - points=4
   - sweeps=2
-  - finish=40
+  - finish=5
 
 # Same machine, same file system: no need to wait long for outputs [s].
 latency-wait: 5
