@@ -19,7 +19,7 @@ from granpipe import tempfiles
 from granpipe.workflow import ConfigError, Plan, Point, validate_schema
 from granpipe.workflow.config import axis_values, range_count
 from granpipe.workflow.integrity import damage, damaged_files
-from granpipe.workflow.plan import bin_id, grid_points, merge_observables, point_scene, scan_id
+from granpipe.workflow.plan import DIRECTIONS, bin_id, grid_points, merge_observables, point_scene, scan_id
 from granpipe.workflow.sources import source_hash
 
 REPO = Path(__file__).resolve().parents[1]
@@ -243,6 +243,22 @@ def test_the_schema_names_the_offending_key(change, message):
     with pytest.raises(ConfigError) as err:
         validate_schema(config, SCHEMA)
     assert str(err.value) == message
+
+
+def test_the_schema_allows_the_sweep_directions_the_plan_and_the_states_tables_know():
+    """YAML cannot import DIRECTIONS: the schema's enum is checked against it instead."""
+    schema = yaml.safe_load(SCHEMA.read_text())
+    found = [node["directions"]["items"]["enum"] for node in _mappings(schema) if "directions" in node]
+    assert found and all(tuple(enum) == DIRECTIONS for enum in found), found
+
+
+def _mappings(node):
+    if isinstance(node, dict):
+        yield node
+        node = list(node.values())
+    if isinstance(node, list):
+        for item in node:
+            yield from _mappings(item)
 
 
 def test_parse_time_imports_nothing_heavy():

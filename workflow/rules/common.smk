@@ -10,6 +10,7 @@ from pathlib import Path
 from granpipe.tempfiles import remove_stale_temporaries
 from granpipe.workflow.canonical import canonicalise
 from granpipe.workflow import (
+    DIRECTIONS,
     OCCUPATION_STUDY,
     STATES_STUDIES,
     SWEEP_STUDIES,

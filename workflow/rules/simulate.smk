@@ -58,7 +58,7 @@ rule continuation:
     wildcard_constraints:
         study="|".join(STATES_STUDIES),
         scan=r"f[^/_]+_N\d+_phi[^/_]+(_p\d+t\d+)?",
-        direction="up|down",
+        direction="|".join(DIRECTIONS),
     conda:
         "../envs/granpipe.yaml"
     threads: 1

@@ -66,6 +66,7 @@ from granpipe.analysis.modes import LOCK_MIN_COUNT_REGULARITY, MODES
 from granpipe.analysis.phase import WALLS, circular_mean_phase
 from granpipe.analysis.sweep import SWEEP_DIMS, grid_axes, grid_index, point_of
 from granpipe.variables import make_dataset
+from granpipe.workflow.plan import DIRECTIONS
 
 DISORDERED = "disordered"
 """Label of the state with no grain in resonance (NRM): chaotic, but an attractor all the same."""
@@ -198,8 +199,6 @@ def point_table(replicas: Sequence[Outcome], others: Sequence[Outcome] = (),
 
 BRANCH_VARIABLES = ("branch_attractor", "branch_n_resonant", "branch_E_t", "branch_E_t_over_nE1",
                     "branch_mean_impact_phase")
-DIRECTIONS = ("up", "down")
-"""Continuation sweeps: Gamma rising from the lowest value, falling from the highest."""
 
 
 def _origin(summary: xr.Dataset) -> str:

@@ -67,6 +67,8 @@ STAGES = ("runs", "summaries")
 REFERENCE_SEPARATOR = "::"
 """``file::name``: a run inside a batch file (granpipe.batchfile)."""
 DIRECTIONS = ("up", "down")
+"""Continuation sweeps: Gamma rising from the lowest value, falling from the highest
+(the order of the ``direction`` axis of the states tables, granpipe.analysis.states)."""
 
 
 class Point(NamedTuple):
