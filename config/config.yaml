@@ -36,7 +36,10 @@ scene:
     # durations of its summary) reads them, so its study asks for them
     episodes: false
 
-# What summarize_run analyses, in periods [first, last).
+# What summarize_run analyses, in periods [first, last): the paper's windows,
+# the second half and last tenth of its runs (what summarize_run takes when it
+# is given none, granpipe.analysis.summary.default_windows). The workflow
+# checks them against every study's run length when it plans.
 analysis:
   window: [500, 1000]
   energy_window: [900, 1000]   # the paper averages energies over 900-1000

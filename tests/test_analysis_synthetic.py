@@ -209,6 +209,21 @@ def test_window_in_unrecorded_transient_is_refused():
     assert s["mode"].item() == "CRM"
 
 
+@pytest.mark.parametrize("unrecorded, window, energy_window", [
+    (0, [300, 600], [540, 600]), (400, [400, 600], [540, 600])])
+def test_windows_left_out_are_the_second_half_from_the_first_recorded_period_and_the_last_tenth(
+        unrecorded, window, energy_window):
+    rng = np.random.default_rng(7)
+    scene = synthetic_scene()
+    counts, phases, energy = locked_block(rng, 600, 3, scene)
+    counts[:unrecorded] = -1
+    phases[:unrecorded] = np.nan
+    s = summarize_run(synthetic_run(scene, counts, phases, energy))
+    assert s.attrs["analysis_window"] == window and s.attrs["energy_window"] == energy_window
+    explicit = summarize_run(synthetic_run(scene, counts, phases, energy), window=window, energy_window=energy_window)
+    assert float(s["E_t"]) == float(explicit["E_t"]) and int(s["n_resonant"]) == int(explicit["n_resonant"])
+
+
 def test_summary_carries_the_run_attributes_and_survives_netcdf(tmp_path):
     from granpipe.datasets import open_dataset, write_netcdf
 

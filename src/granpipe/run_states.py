@@ -6,11 +6,8 @@ each frame from the same rows. Nothing here analyses: every number is a
 variable of the summary, or a ratio of two (E_t / E_1 is ``state_E_t`` over
 ``master_energy_n1``, the master-equation energy of one resonant grain).
 
-Default windows (:func:`default_windows`), for a run of P periods: the
-analysis window is the second half, [P/2, P), starting no earlier than the
-first period with recorded impacts, and the energy window the last tenth,
-[P - P/10, P). For the workflow's 1000-period runs these are its own
-[500, 1000) and [900, 1000).
+Windows left out are :func:`granpipe.analysis.summary.default_windows`, the
+run's second half and last tenth.
 """
 
 from __future__ import annotations
@@ -22,7 +19,7 @@ import xarray as xr
 
 from granpipe.analysis import steady, summarize_run
 from granpipe.analysis.phase import WALLS
-from granpipe.analysis.summary import check_window
+from granpipe.analysis.summary import WindowError
 
 NEEDED = {"impact_count": "impacts", "kinetic_energy": "energy"}
 """Run variables the summary reads, and the scene's observables flag that records each."""
@@ -31,15 +28,6 @@ NEEDED = {"impact_count": "impacts", "kinetic_energy": "energy"}
 class RunStatesError(ValueError):
     """A run cannot be summarised as asked; the message names the option or
     the missing recording."""
-
-
-def default_windows(ds: xr.Dataset) -> tuple[tuple[int, int], tuple[int, int]]:
-    """(window, energy_window) in periods, as the module docstring says."""
-    periods = ds.sizes["period"]
-    first = _first_recorded_period(ds)
-    window = (max(periods // 2, first), periods)
-    energy_window = (periods - max(1, periods // 10), periods)
-    return window, energy_window
 
 
 def _first_recorded_period(ds: xr.Dataset) -> int:
@@ -61,20 +49,20 @@ def check_recorded(ds: xr.Dataset) -> None:
 def summarize(ds: xr.Dataset, window=None, energy_window=None,
               names: tuple[str, str] = ("window", "energy_window")) -> xr.Dataset:
     """:func:`granpipe.analysis.summarize_run` over the given windows ([start,
-    end) periods, :func:`default_windows` where None), after refusing a run
-    without impacts or energies and a window outside the run, each error
-    naming the option as ``names`` spell it (the CLI passes its flags)."""
+    end) periods, the run's defaults where None), after refusing a run
+    without impacts or energies; each error names the option as ``names``
+    spell it (the CLI passes its flags)."""
     check_recorded(ds)
-    default_window, default_energy_window = default_windows(ds)
-    window = default_window if window is None else window
-    energy_window = default_energy_window if energy_window is None else energy_window
-    window, energy_window = _whole_periods(window, names[0]), _whole_periods(energy_window, names[1])
+    _first_recorded_period(ds)
+    option = dict(zip(("window", "energy_window"), names))
+    if window is not None:
+        window = _whole_periods(window, option["window"])
+    if energy_window is not None:
+        energy_window = _whole_periods(energy_window, option["energy_window"])
     try:
-        window = check_window(ds, window, names[0], first_allowed=_first_recorded_period(ds))
-        energy_window = check_window(ds, energy_window, names[1])
-    except ValueError as err:
-        raise RunStatesError(str(err)) from None
-    return summarize_run(ds, window=window, energy_window=energy_window)
+        return summarize_run(ds, window=window, energy_window=energy_window)
+    except WindowError as err:
+        raise RunStatesError(f"{option[err.name]} = {err.window!r}: {err.reason}") from None
 
 
 def _whole_periods(window, name: str) -> tuple[int, int]:

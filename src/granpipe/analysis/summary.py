@@ -84,17 +84,32 @@ def scene_of(ds: xr.Dataset) -> Scene:
     return Scene.from_dict(json.loads(ds.attrs["scene"]))
 
 
+class WindowError(ValueError):
+    """A window outside the run; ``name`` is the parameter, ``reason`` what it needs."""
+
+    def __init__(self, name: str, window, reason: str):
+        self.name, self.window, self.reason = name, tuple(window), reason
+        super().__init__(f"{name} = {self.window!r}: {reason}")
+
+
+def default_windows(periods: int, first_recorded: int) -> tuple[tuple[int, int], tuple[int, int]]:
+    """(window, energy_window) of a run of ``periods`` periods whose impacts are
+    recorded from period ``first_recorded``: the second half, [P/2, P), starting
+    no earlier than ``first_recorded``, and the last tenth, [P - P/10, P). For
+    the paper's 1000-period runs these are its [500, 1000) and [900, 1000)."""
+    return (max(periods // 2, first_recorded), periods), (periods - max(1, periods // 10), periods)
+
+
 def check_window(ds: xr.Dataset, window, name: str, first_allowed: int = 0) -> tuple[int, int]:
-    """A window as (start, end) periods, refused unless
+    """A window as (start, end) periods; WindowError unless
     first_allowed <= start < end <= the run's length in periods."""
     periods = ds.sizes["period"]
     start, end = (int(w) for w in window)
     if not 0 <= start < end <= periods:
-        raise ValueError(f"{name} = {tuple(window)!r}: needs 0 <= start < end <= {periods}, "
-                         f"the run's length in periods")
+        raise WindowError(name, window, f"needs 0 <= start < end <= {periods}, the run's length in periods")
     if start < first_allowed:
-        raise ValueError(f"{name} = {tuple(window)!r}: starts before period {first_allowed}, the first "
-                         f"with recorded impacts (integration.transient_periods)")
+        raise WindowError(name, window, f"starts before period {first_allowed}, the first with recorded "
+                                        f"impacts (integration.transient_periods)")
     return start, end
 
 
@@ -278,15 +293,16 @@ def _summary_attrs(ds: xr.Dataset, window: tuple[int, int], energy_window: tuple
     }
 
 
-def summarize_run(ds: xr.Dataset, window=(500, 1000), energy_window=(900, 1000),
+def summarize_run(ds: xr.Dataset, window=None, energy_window=None,
                   penalty_scale: float = steady.PENALTY_SCALE,
                   min_segment_periods: int = steady.MIN_SEGMENT_PERIODS) -> xr.Dataset:
     """Summarise one run (a Dataset from :func:`granpipe.simulate.simulate`).
 
     ``window`` (mode, impacts, phase, contact durations) and ``energy_window``
-    (energies) are [start, end) periods; a window outside the run raises
-    ValueError naming the parameter and the run's length, and ``window`` must
-    also lie where impacts were recorded. Outputs in the module table;
+    (energies) are [start, end) periods, :func:`default_windows` where None
+    (the workflow passes its config's ``analysis``); a window outside the run
+    raises :class:`WindowError` naming the parameter and the run's length, and
+    ``window`` must also lie where impacts were recorded. Outputs in the module table;
     attributes Gamma, phi, N, f and scene are copied from the run.
 
     A run recorded without contact episodes (``observables.episodes: false``)
@@ -297,8 +313,10 @@ def summarize_run(ds: xr.Dataset, window=(500, 1000), energy_window=(900, 1000),
     scene = scene_of(ds)
     n_grains = scene.grains.N
     first = steady.first_recorded_period(ds)
-    window = check_window(ds, window, "window", first_allowed=first)
-    energy_window = check_window(ds, energy_window, "energy_window")
+    default_window, default_energy_window = default_windows(ds.sizes["period"], first)
+    window = check_window(ds, default_window if window is None else window, "window", first_allowed=first)
+    energy_window = check_window(ds, default_energy_window if energy_window is None else energy_window,
+                                 "energy_window")
     e_1 = energy.master_energy_J(scene, 1)
     segments = steady.detect_segments(ds, e_1, penalty_scale, min_segment_periods)
     seg_transient = [bool(s == 0 and segments.transient_end > 0) for s in range(len(segments.starts))]
