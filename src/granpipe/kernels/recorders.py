@@ -175,29 +175,6 @@ def sample_due(state, t):
 
 
 @njit(cache=True, **NO_REFCOUNT)
-def take_sample(t, state, x_left, x_right, f_left, f_right, interval, rec):
-    """Store one trajectory row of the state at t and schedule the next sample time."""
-    traj = rec.trajectory
-    s = rec.counts[RC_SAMPLES]
-    if s >= traj.shape[0]:
-        fail(rec, TRAJECTORY_FULL, 0, t, s)
-        return
-    x = state.x
-    v = state.v
-    n = x.shape[0]
-    traj[s, 0] = t
-    for i in range(n):
-        traj[s, 1 + i] = x[i]
-        traj[s, 1 + n + i] = v[i]
-    traj[s, 1 + 2 * n] = x_left
-    traj[s, 2 + 2 * n] = x_right
-    traj[s, 3 + 2 * n] = f_left
-    traj[s, 4 + 2 * n] = f_right
-    rec.counts[RC_SAMPLES] = s + 1
-    schedule_sample(state.scalars[KS_NEXT_SAMPLE] + interval, state, rec.windows)
-
-
-@njit(cache=True, **NO_REFCOUNT)
 def sample_row(rec, t):
     """The trajectory row a sample at t [s] goes into, or -1 (and the run fails) if the
     buffer is full; the caller fills the row's grains and calls :func:`close_sample`."""

@@ -58,6 +58,22 @@ def _crossing_lag(delta, rate, dt):
 
 
 @njit(cache=True, **NO_REFCOUNT)
+def _sample(k, state, recordings, t, x_left, x_right, f_left, f_right):
+    """The trajectory row of the state at step time t [s], the walls at x_left,
+    x_right [m] pushing with f_left, f_right [N]; as the event driver's samples, a
+    row from rec.sample_row closed by rec.close_sample."""
+    s = rec.sample_row(recordings, t)
+    if s < 0:
+        return
+    x, v, traj = state.x, state.v, recordings.trajectory
+    n = x.shape[0]
+    for i in range(n):
+        traj[s, 1 + i] = x[i]
+        traj[s, 1 + n + i] = v[i]
+    rec.close_sample(s, t, x_left, x_right, f_left, f_right, k.sample_interval, state, recordings)
+
+
+@njit(cache=True, **NO_REFCOUNT)
 def _verlet_periods(flags, params, state, recordings, force, elastic, vh, period_from, period_to):
     """Velocity Verlet over whole periods.
 
@@ -133,8 +149,7 @@ def _verlet_periods(flags, params, state, recordings, force, elastic, vh, period
                              elastic_energy, half_dt)
             if fl.trajectory:
                 if recording and rec.sample_due(state, t):
-                    rec.take_sample(t, state, x_left, x_right, force[0], force[n], k.sample_interval,
-                                    recordings)
+                    _sample(k, state, recordings, t, x_left, x_right, force[0], force[n])
             if recordings.counts[RC_STATUS] != OK:
                 state.counters[SC_STEP] = step
                 return recordings.counts[RC_STATUS]
