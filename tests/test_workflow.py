@@ -26,6 +26,7 @@ import netCDF4
 import pytest
 import yaml
 
+from config_files import config_file, merged_config
 from granpipe.batchfile import open_run
 from granpipe.datasets import open_dataset
 from granpipe.kernels import cache_root
@@ -60,7 +61,7 @@ TINY = {
     },
     "occupation": {"block_periods": 2, "skip_periods": 2, "bootstrap_draws": 20, "seed": 3},
     # the CI smoke ladder (a few seconds), as config/smoke.yaml has it
-    "accuracy": yaml.safe_load((REPO / "config" / "smoke.yaml").read_text())["accuracy"],
+    "accuracy": config_file("smoke.yaml")["accuracy"],
     "figures": {"fig2_positions": {"periods": [3, 4]}, "fig3_phase": {},
                 "fig4_collisions": {"closeup_periods": 0.01}, "fig5_energy": {},
                 "fig6_phase_diagram_phi": {}, "fig7_phase_diagram_N": {}, "fig8_accuracy_cost": {},
@@ -186,19 +187,6 @@ def done(done_template, tmp_path):
     return done_template.copy(tmp_path)
 
 
-def smoke_config() -> dict:
-    """config/smoke.yaml over config/config.yaml, merged key by key as Snakemake merges --configfile."""
-    def merge(into, extra):
-        for k, v in extra.items():
-            if isinstance(v, dict) and isinstance(into.get(k), dict):
-                merge(into[k], v)
-            else:
-                into[k] = v
-    config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
-    merge(config, yaml.safe_load((REPO / "config" / "smoke.yaml").read_text()))
-    return config
-
-
 def with_change(config: dict, change) -> dict:
     config = yaml.safe_load(yaml.safe_dump(config))
     change(config)
@@ -321,7 +309,7 @@ def test_the_occupation_study_is_batches_of_its_own_aggregate_and_two_figures(do
 
 def test_the_smoke_config_plans_the_occupation_study(tmp_path):
     """CI's smoke run makes occupation.nc from one batch of long runs, and Figs. 10-11."""
-    work = Workflow.create(tmp_path, smoke_config())
+    work = Workflow.create(tmp_path, merged_config("config.yaml", "smoke.yaml"))
     planned = work.planned()
     assert planned[("simulate", "scan=f50_N3_phi0.5_p600t0, bin=b001")] == 1
     for job in (("aggregate_occupation", ""), ("fig10_occupation", ""), ("fig11_residence", ""),
@@ -374,7 +362,7 @@ def test_reordered_and_reformatted_config_reruns_nothing(tmp_path):
     """The full config, done, then written again with every mapping's keys in
     reverse order, in flow style and with a comment: the same content, so
     nothing reruns (Snakemake compares dict params as text, in key order)."""
-    full = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+    full = config_file("config.yaml")
     work = Workflow.create(tmp_path, full)
     work.mark_done()
     text = yaml.safe_dump(_reversed_keys(full), sort_keys=False, default_flow_style=True)
@@ -386,7 +374,7 @@ def test_reordered_and_reformatted_config_reruns_nothing(tmp_path):
 @pytest.mark.slow
 def test_smoke_config_runs_end_to_end(tmp_path):
     """The CI smoke workflow, for real: every rule runs and every figure appears."""
-    work = Workflow.create(tmp_path, smoke_config())
+    work = Workflow.create(tmp_path, merged_config("config.yaml", "smoke.yaml"))
     work.snakemake(cores=2)
     for name in ("fig2_positions", "fig3_phase", "fig4_collisions", "fig5_energy",
                  "fig6_phase_diagram_phi", "fig7_phase_diagram_N", "fig8_accuracy_cost", "fig9_hysteresis",

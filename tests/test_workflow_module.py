@@ -15,6 +15,7 @@ import netCDF4
 import pytest
 import yaml
 
+from config_files import merged_config
 from granpipe import tempfiles
 from granpipe.workflow import ConfigError, Plan, Point, validate_schema
 from granpipe.workflow.config import axis_values, range_count
@@ -25,20 +26,6 @@ from granpipe.workflow.sources import source_hash
 REPO = Path(__file__).resolve().parents[1]
 SCHEMA = REPO / "workflow" / "schemas" / "config.schema.yaml"
 LIMIT = 100_000
-
-
-def merged_config(*names: str) -> dict:
-    """Config files merged key by key, as Snakemake merges --configfile."""
-    def merge(into, extra):
-        for k, v in extra.items():
-            if isinstance(v, dict) and isinstance(into.get(k), dict):
-                merge(into[k], v)
-            else:
-                into[k] = v
-    config: dict = {}
-    for name in names:
-        merge(config, yaml.safe_load((REPO / "config" / name).read_text()))
-    return config
 
 
 def grid(**axes):
