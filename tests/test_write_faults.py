@@ -6,17 +6,23 @@ through the same writer (tests/test_workflow.py runs one under the limit)."""
 
 from __future__ import annotations
 
+import os
 import resource
 import signal
 import subprocess
 import sys
+from pathlib import Path
 
+import numpy as np
 import pytest
 import xarray as xr
 
+from granpipe import animation, batchfile
 from granpipe.datasets import open_dataset, write_netcdf
 from granpipe.report import write_text
-from granpipe.tempfiles import WriteError
+from granpipe.scene import Scene
+from granpipe.simulate import simulate
+from granpipe.tempfiles import WriteError, atomic
 
 LIMIT_BYTES = 20_000
 
@@ -82,4 +88,53 @@ def test_write_error_is_an_os_error_naming_the_file(tmp_path, monkeypatch):
     monkeypatch.setattr("pathlib.Path.write_text", full)
     with pytest.raises(OSError, match="out.rst: cannot be written: No space left"):
         write_text(tmp_path / "out.rst", "x")
+    assert list(tmp_path.iterdir()) == []
+
+
+def _full(*args, **kwargs):
+    raise OSError(28, "No space left on device")
+
+
+def test_atomic_flushes_the_file_to_disk_before_the_rename(tmp_path, monkeypatch):
+    """A rename before the data reach the disk can leave an empty target after a crash."""
+    events = []
+    fsync, replace = os.fsync, os.replace
+    monkeypatch.setattr(os, "fsync", lambda fd: (events.append("fsync"), fsync(fd))[1])
+    monkeypatch.setattr(os, "replace", lambda a, b: (events.append("replace"), replace(a, b))[1])
+    with atomic(tmp_path / "out.bin") as tmp:
+        tmp.write_bytes(b"data")
+    assert events == ["fsync", "replace"]
+    assert [p.name for p in tmp_path.iterdir()] == ["out.bin"] and (tmp_path / "out.bin").read_bytes() == b"data"
+
+
+@pytest.mark.parametrize("error, raised", [(OSError(28, "No space left on device"), WriteError),
+                                           (ValueError("not a write error"), ValueError),
+                                           (KeyboardInterrupt(), KeyboardInterrupt)])
+def test_atomic_leaves_nothing_and_names_the_file_of_a_failed_write(tmp_path, error, raised):
+    (tmp_path / "out.bin").write_bytes(b"before")
+    with pytest.raises(raised) as err:
+        with atomic(tmp_path / "out.bin") as tmp:
+            tmp.write_bytes(b"half")
+            raise error
+    assert (raised is not WriteError) or f"{tmp_path / 'out.bin'}: cannot be written: No space left" in str(err.value)
+    assert [p.name for p in tmp_path.iterdir()] == ["out.bin"] and (tmp_path / "out.bin").read_bytes() == b"before"
+
+
+def test_a_checkpoint_and_an_animation_past_a_full_disk_name_their_file(tmp_path, monkeypatch):
+    """The other atomic writers: granpipe.batchfile.save_checkpoint and granpipe.animation."""
+    monkeypatch.setattr("builtins.open", _full)
+    with pytest.raises(WriteError, match=r"/k1.ckpt: cannot be written: No space left"):
+        batchfile.save_checkpoint(tmp_path, "k1", {"run": xr.Dataset({"x": ("t", np.zeros(3))})})
+    monkeypatch.undo()
+    assert list(tmp_path.iterdir()) == []
+
+    def half_written(path, frames, fps, size_px):
+        Path(path).write_bytes(b"GIF89a")
+        _full()
+
+    monkeypatch.setitem(animation.WRITERS, ".gif", half_written)
+    scene = Scene.from_dict({"grains": {"N": 2}, "integration": {"periods": 3},
+                             "observables": {"trajectory_windows": [[2, 3]]}})
+    with pytest.raises(WriteError, match=r"chain.gif: cannot be written: No space left"):
+        animation.animate(simulate(scene, progress=False), tmp_path / "chain.gif", fps=5, size=(160, 160))
     assert list(tmp_path.iterdir()) == []

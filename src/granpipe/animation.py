@@ -36,7 +36,6 @@ that move.
 from __future__ import annotations
 
 import math
-import os
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -50,7 +49,7 @@ from granpipe.analysis.summary import scene_of
 from granpipe.counts import MAX_FRAMES, frame_count
 from granpipe.progress import Progress
 from granpipe.scene import Scene
-from granpipe.tempfiles import temporary_path
+from granpipe.tempfiles import atomic
 
 SPEED_RANGE_PERIODS_PER_S = (1.0e-3, 1.0e3)
 """Allowed speeds: drive periods per second of video (default 1)."""
@@ -431,22 +430,16 @@ def check_output(path: Path, plan: FramePlan, size_px: tuple[int, int]) -> None:
 
 @contextmanager
 def _atomic_output(path: Path) -> Iterator[Path]:
-    """A temporary file beside path, created at once (so an unwritable
-    output is refused before any rendering), renamed onto path on success
-    and removed on any exception, interrupts included."""
-    tmp = temporary_path(path)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp.touch(exist_ok=False)
-    except OSError as err:  # nothing was created
-        raise AnimationError(f"output = {str(path)!r}: cannot write there ({err.filename}: "
-                             f"{err.strerror or err})") from None
-    try:
+    """granpipe.tempfiles.atomic, with the temporary file created at once, so
+    that an unwritable output is refused before any rendering."""
+    with atomic(path) as tmp:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp.touch(exist_ok=False)
+        except OSError as err:  # nothing was created
+            raise AnimationError(f"output = {str(path)!r}: cannot write there ({err.filename}: "
+                                 f"{err.strerror or err})") from None
         yield tmp
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def animate(ds: xr.Dataset, output, window=None, speed: float = 1.0, fps: float = 30.0,

@@ -48,7 +48,7 @@ import numpy as np
 import xarray as xr
 
 from granpipe import __version__
-from granpipe.tempfiles import temporary_path, write_error
+from granpipe.tempfiles import atomic
 
 RUN_DIM = "run"
 REFERENCE_SEPARATOR = "::"
@@ -441,17 +441,8 @@ def save_checkpoint(folder: str | Path, key: str, parts: Mapping[str, xr.Dataset
     header = json.dumps({"datasets": meta, "arrays": places, "crc32": zlib.crc32(payload)},
                         allow_nan=True).encode()
     path = folder / f"{key}.ckpt"
-    tmp = temporary_path(path)
-    try:
-        with open(tmp, "wb") as file:
-            file.write(CHECKPOINT_MAGIC + len(header).to_bytes(8, "little") + header + payload)
-        os.replace(tmp, path)
-    except OSError as err:   # a full file system, a file-size limit: say which file
-        Path(tmp).unlink(missing_ok=True)
-        raise write_error(path, err) from err
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic(path) as tmp, open(tmp, "wb") as file:
+        file.write(CHECKPOINT_MAGIC + len(header).to_bytes(8, "little") + header + payload)
     return path
 
 

@@ -308,8 +308,8 @@ def _cmd_animate(args: argparse.Namespace) -> int:
         return _refuse(str(err))
     except AnimationError as err:
         return _refuse(f"{args.run}: {err}")
-    except OSError as err:  # ffmpeg or Pillow failed while writing
-        print(f"granpipe: error: writing {args.output} failed: {err}", file=sys.stderr)
+    except OSError as err:  # ffmpeg or Pillow failed while writing: a WriteError, naming the file
+        print(f"granpipe: error: {err}", file=sys.stderr)
         return 1
     print(f"wrote {path} in {time.perf_counter() - start:.1f} s")
     return 0

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -19,7 +18,7 @@ import numpy as np
 import xarray as xr
 
 from granpipe import __version__
-from granpipe.tempfiles import temporary_path, write_error
+from granpipe.tempfiles import atomic
 
 
 def _netcdf_attr(value):
@@ -93,18 +92,8 @@ def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
     ds.attrs[DIGEST_ATTRIBUTE] = content_digest(ds)
     encoding = {name: {**CHECKSUM, **(COMPRESSION if name in ds.data_vars else {})}
                 for name, var in ds.variables.items() if var.ndim}
-    # The name is fixed before the file exists, so an interrupt at any moment
-    # after its creation lands inside the try and the file is removed.
-    tmp = temporary_path(path)
-    try:
+    with atomic(path, errors=(OSError, RuntimeError)) as tmp:   # netCDF: "HDF error" for a full disk
         ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=encoding)
-        os.replace(tmp, path)
-    except (OSError, RuntimeError) as err:   # netCDF says "HDF error" for a full disk
-        Path(tmp).unlink(missing_ok=True)
-        raise write_error(path, err) from err
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return path
 
 

@@ -1,9 +1,9 @@
 """Temporary files of atomic writes: their names, and which ones may be removed.
 
 A write goes to ``.<name>.<host>.<pid>.<hex>.tmp`` beside its target and is
-renamed into place when complete (:func:`granpipe.datasets.write_netcdf`), so
-an interrupted write leaves at worst such a file, never a half-written
-target. The name records who writes: the host (letters, digits and ``-``
+flushed to disk and renamed into place when complete (:func:`atomic`, which
+every writer of results uses), so an interrupted write leaves at worst such a
+file, never a half-written target. The name records who writes: the host (letters, digits and ``-``
 only) and the process id.
 
 The rule for removing one (:func:`is_stale`), applied once per real workflow
@@ -29,7 +29,9 @@ import shutil
 import socket
 import time
 import uuid
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Iterator
 
 TEMPORARY_GLOB = ".*.nc.*.tmp"
 """What a temporary file looks like."""
@@ -72,6 +74,39 @@ def write_error(path: Path, err: BaseException) -> WriteError:
     found = f" ({'; '.join(hints)})" if hints else ""
     return WriteError(f"{path}: cannot be written: {reason}{found}; nothing was left there, "
                       f"and a run with space writes it")
+
+
+@contextmanager
+def atomic(path: str | Path, errors: tuple[type[BaseException], ...] = (OSError,)) -> Iterator[Path]:
+    """A temporary name beside ``path`` for the block to write: when the block
+    ends, the file is flushed to disk and renamed onto ``path``; on any exception
+    (interrupts included) it is removed, and one of ``errors`` is raised as the
+    :class:`WriteError` naming ``path`` (:func:`write_error`). The name is fixed
+    before the file exists, so an interrupt at any moment after its creation
+    lands here and the file is removed."""
+    path = Path(path)
+    tmp = temporary_path(path)
+    try:
+        yield tmp
+        with open(tmp, "rb") as file:
+            os.fsync(file.fileno())
+        os.replace(tmp, path)
+    except errors as err:
+        _discard(tmp)
+        raise write_error(path, err) from err
+    except BaseException:
+        _discard(tmp)
+        raise
+
+
+def _discard(tmp: Path) -> None:
+    """Remove a failed write's temporary file, if there is one. A failure to
+    remove it must not hide the error being raised (the next workflow run
+    removes what is left, :func:`remove_stale_temporaries`)."""
+    try:
+        tmp.unlink(missing_ok=True)
+    except OSError:   # e.g. its folder is a file: nothing was created
+        pass
 
 
 def writer_of(tmp: Path) -> tuple[str, int] | None:
