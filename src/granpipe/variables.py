@@ -353,3 +353,80 @@ register("branch_E_t", _BRANCH, "J", "E_t of the state a continuation step ends 
 register("branch_E_t_over_nE1", _BRANCH, "1", "E_t / (n E_1) of the state a continuation step ends in")
 register("branch_mean_impact_phase", _BRANCH + ("wall",), "1",
          "mean largest-impact phase of the state a continuation step ends in", "in [0, 1)")
+
+
+# --- occupation and residence (granpipe.analysis.occupation) ---------------------
+register("level", ("level",), "1", "resonance level n", "0: disordered (NRM, no grain in resonance)")
+register("level_to", ("level_to",), "1", "resonance level switched to")
+register("snapshot_period", ("snapshot_period",), "1", "period at which the runs' states are counted")
+register("continuation_dwell", ("continuation_dwell",), "1", "periods a continuation step lasts")
+register("loop_width", ("continuation_dwell", "phi", "N", "f", "level"), "1",
+         "width in Gamma of the hysteresis loop of the level",
+         "the Gamma where the up sweep first reaches the level minus the lowest Gamma the down "
+         "sweep keeps it to; NaN where a sweep never reaches it")
+register("loop_area", ("continuation_dwell", "phi", "N", "f"), "1",
+         "area of the hysteresis loop, integral of (n_down - n_up) d Gamma")
+# (name, dims at a point, units, long_name, description): the occupation dataset's
+# variables on the sweep grid, and its onsets on (phi, N, f);
+# granpipe.analysis.occupation allocates its arrays from these tables.
+OCCUPATION_POINT_VARIABLES = (
+    ("occupation", ("level",), "1", "fraction of the analysed time in the level",
+     "pooled over the point's runs after skip_periods; level 0: disordered (no grain in resonance)"),
+    ("occupation_low", ("level",), "1", "lower end of the occupation's 95 % interval",
+     "block bootstrap over runs and time (granpipe.analysis.occupation)"),
+    ("occupation_high", ("level",), "1", "upper end of the occupation's 95 % interval",
+     "block bootstrap over runs and time (granpipe.analysis.occupation)"),
+    ("occupation_cumulative_low", ("level",), "1", "lower end of the 95 % interval of the summed "
+     "occupation of levels 0..level", "the bands of a stacked plot"),
+    ("occupation_cumulative_high", ("level",), "1", "upper end of the 95 % interval of the summed "
+     "occupation of levels 0..level", "the bands of a stacked plot"),
+    ("unresolved_time_fraction", (), "1", "fraction of the analysed time in no level",
+     "locked blocks between two plateaus: mostly those that straddle a switch"),
+    ("mean_level", (), "1", "time-averaged n over the resolved time"),
+    ("time_in_level", ("level",), "1", "periods spent in the level, all runs together"),
+    ("level_exits", ("level",), "1", "switches out of the level seen"),
+    ("level_spans", ("level",), "1", "dwells (spans) in the level seen, censored ones included"),
+    ("residence_time", ("level",), "1", "mean residence time in the level [periods]",
+     "exponential maximum likelihood with censoring: time in the level / exits seen; inf with no exit"),
+    ("residence_time_low", ("level",), "1", "lower end of the residence time's 95 % interval [periods]",
+     "exact Poisson (Garwood) interval on the exit count"),
+    ("residence_time_high", ("level",), "1", "upper end of the residence time's 95 % interval [periods]",
+     "exact Poisson (Garwood) interval on the exit count; inf with no exit"),
+    ("residence_time_lower_bound", ("level",), "1", "one-sided 95 % lower bound on the residence "
+     "time [periods]", "time in the level / q(exits + 1, 0.95); T / ln 20 with no exit"),
+    ("residence_time_km_median", ("level",), "1", "Kaplan-Meier median dwell in the level [periods]",
+     "NaN where the survival stays above 1/2"),
+    ("transition_count", ("level", "level_to"), "1", "switches from the level to level_to"),
+    ("switches", (), "1", "switches seen in all runs of the point"),
+    ("switch_rate", (), "1", "switches per 1000 periods", "switches / analysed periods x 1000"),
+    ("no_switch", (), "1", "no run of the point switched (1) or some did (0)",
+     "then residence_time_lower_bound is what the data say of each occupied level's lifetime"),
+    ("runs", (), "1", "runs at the point"),
+    ("analysed_periods", (), "1", "periods analysed at the point, all runs together"),
+    ("run_periods", (), "1", "periods of the longest run at the point"),
+    ("bootstrap_block_periods", (), "1", "length of the bootstrap's time blocks [periods]"),
+    ("snapshot_fraction", ("snapshot_period", "level"), "1",
+     "fraction of the runs in each level at the period",
+     "over the runs whose level is resolved there; the paper's protocol counts at period 1000"),
+    ("snapshot_distance", ("snapshot_period",), "1",
+     "total-variation distance between the runs' fractions at the period and the occupation",
+     "occupation renormalised over the resolved time; compare with snapshot_noise"),
+    ("snapshot_noise", (), "1", "the distance that as many runs drawn from the occupation itself reach",
+     "a snapshot closer than this to the occupation cannot be told from it"),
+    ("paper_protocol_level", (), "1", "level of the point's first run at period 1000",
+     "the paper's protocol when the runs are given in replica order (replica 0: the paper's start); "
+     "-1: unresolved there, or the run is shorter"),
+)
+OCCUPATION_ONSET_VARIABLES = (
+    ("onset_Gamma", ("level",), "1", "Gamma where the level's occupation first exceeds the level below's",
+     "linear interpolation between grid points; -inf: already at the grid's first Gamma; NaN for "
+     "level 0 and where it never does"),
+    ("onset_Gamma_low", ("level",), "1", "lower end of the onset's 95 % interval",
+     "percentiles of the onsets of the bootstrap replicates"),
+    ("onset_Gamma_high", ("level",), "1", "upper end of the onset's 95 % interval",
+     "percentiles of the onsets of the bootstrap replicates"),
+)
+for _name, _dims, _units, _long, *_desc in OCCUPATION_POINT_VARIABLES:
+    register(_name, _SWEEP + _dims, _units, _long, *_desc)
+for _name, _dims, _units, _long, *_desc in OCCUPATION_ONSET_VARIABLES:
+    register(_name, ("phi", "N", "f") + _dims, _units, _long, *_desc)
