@@ -35,7 +35,6 @@ from __future__ import annotations
 import base64
 import html
 import math
-import os
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
@@ -46,7 +45,7 @@ from granpipe import run_states
 from granpipe.analysis import answer
 from granpipe.analysis.phase import WALLS
 from granpipe.analysis.sweep import final_state_view
-from granpipe.tempfiles import temporary_path, write_error
+from granpipe.tempfiles import atomic
 from granpipe.wording import plural
 
 ROMAN = ("0", "I", "II", "III", "IV", "V", "VI", "VII", "VIII", "IX", "X")
@@ -68,19 +67,11 @@ def bullets(lines: Sequence[str]) -> str:
 
 
 def write_text(path: str | Path, text: str) -> Path:
-    """Write ``text`` to ``path`` atomically (a temporary file, then a rename)."""
+    """Write ``text`` to ``path`` atomically (granpipe.tempfiles.atomic)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = temporary_path(path)
-    try:
+    with atomic(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    except OSError as err:
-        tmp.unlink(missing_ok=True)
-        raise write_error(path, err) from err
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     return path
 
 

@@ -15,6 +15,7 @@ from matplotlib.figure import Figure
 
 from granpipe.analysis.modes import mode_name
 from granpipe.scene import Scene
+from granpipe.tempfiles import atomic
 
 SWITCH_LABEL = "window spans a state switch: final state shown"
 """Legend entry of the points drawn hollow (or cells hatched): their values
@@ -57,6 +58,8 @@ def new_figure(width_in: float, height_in: float, **subplots) -> tuple[Figure, o
 
 
 def save(fig: Figure, pdf: str | Path, png: str | Path) -> None:
-    fig.savefig(pdf)
-    fig.savefig(png)
+    """Both files of a figure, each written atomically (granpipe.tempfiles.atomic)."""
+    for path, kind in ((pdf, "pdf"), (png, "png")):
+        with atomic(path) as tmp:
+            fig.savefig(tmp, format=kind)
     plt.close(fig)

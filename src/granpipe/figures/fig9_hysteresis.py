@@ -17,6 +17,7 @@ from matplotlib.patches import Patch
 
 from granpipe import physics
 from granpipe.figures import new_figure, roman, sweep_scene
+from granpipe.workflow.plan import DIRECTIONS
 
 COLOURS = {"up": "tab:red", "down": "tab:blue"}
 MARKERS = {"up": "^", "down": "v"}
@@ -67,7 +68,7 @@ def plot(states):
         for ax in (ax_n, ax_e):
             shade_spans(ax, gamma, apart, color="0.88", zorder=0)
         master_curves(ax_e, scene, n_grains, phi, f, gamma)
-        for direction in ("up", "down"):
+        for direction in DIRECTIONS:
             sel = dict(direction=direction, **at)
             n = states["branch_n_resonant"].sel(sel).values
             e = states["branch_E_t"].sel(sel).values / n_grains**2 * 1e3
