@@ -42,6 +42,7 @@ else
 fi
 # Both runs share one numba cache: the local run compiles, the SLURM run loads.
 export NUMBA_CACHE_DIR="$local_run/results/.numba"
+mkdir -p "$NUMBA_CACHE_DIR"
 
 cleanup() {
     rc=$?
@@ -84,6 +85,11 @@ else
         >"$work/local.log" 2>&1) || { tail -n 40 "$work/local.log" >&2; log "local run failed"; exit 1; }
     log "local run done in $((SECONDS - t0)) s"
 fi
+# The SLURM run loads a copy of that cache, its own: another process that
+# compiles into the local run's cache meanwhile (CI runs the slow tests beside
+# this test) can neither fail nor pass the check below.
+cp -a "$NUMBA_CACHE_DIR" "$work/numba"
+export NUMBA_CACHE_DIR="$work/numba"
 compiled_before="$(find "$NUMBA_CACHE_DIR" -type f -printf "%P %T@\n" 2>/dev/null | sort)"
 t1=$SECONDS
 log "SLURM run (--profile profiles/slurm-ci)"
