@@ -25,7 +25,7 @@ its runs, minutes and memory (the batch's runs are all held until the batch
 file is written, and packing copies them); and the batch files on disk.
 
     python benchmarks/bench_long_runs.py --configfile config/deep.yaml [--study occupation]
-        [--gamma 10 20 30 40] [--periods 2000] [--replicas 2]
+        [--gamma 10 20 30 40] [--periods 2000] [--replicas 2] [--n 5]
 
 The cost follows the state a run is in (more impacts a period in higher
 levels), and a run of a few thousand periods samples one or two states: the
@@ -117,13 +117,16 @@ def main() -> None:
     parser.add_argument("--gamma", type=float, nargs="+", help="Gammas to measure (default: 4 over the grid)")
     parser.add_argument("--periods", type=int, default=2000, help="periods of each measured run")
     parser.add_argument("--replicas", type=int, default=2, help="runs at each measured Gamma (replicas 0..)")
+    parser.add_argument("--n", type=int, help="only the study's points of this N (measured and priced)")
     args = parser.parse_args()
 
     from granpipe.workflow import Plan
 
     config = merged_config(args.configfile)
     plan = Plan.from_config(copy.deepcopy(config))
-    points = plan.study_points[args.study]
+    points = [p for p in plan.study_points[args.study] if args.n is None or p.N == args.n]
+    if not points:
+        parser.error(f"--n {args.n}: the study {args.study} has no point of that N")
     study = config["studies"][args.study]
     replicas, periods = study.get("replicas", 1), study.get("periods", config["scene"]["integration"]["periods"])
     gammas = args.gamma or sample_gammas(sorted({p.Gamma for p in points}))

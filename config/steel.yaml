@@ -13,8 +13,14 @@
 # (tests/test_configs.py checks these numbers from this file). This overlay
 # asks whether the hopping between levels, and the occupation, survive
 # contacts 3.3 times shorter. The event integrator resolves every contact in
-# contact_steps steps of its own duration, so a run costs about what it costs
-# at 10 GPa (measured: README, "At 200 GPa (steel)").
+# contact_steps steps of its own duration, so a period costs about what it
+# costs at 10 GPa, except in complete resonance: measured at N = 5 (CPU ms a
+# period, 2 runs of 4000 periods; 200 GPa against 10 GPa, run one after the
+# other on a loaded machine) 0.06-0.10 against 0.07-0.12 at Gamma 15, 0.21-0.22
+# against 0.30-0.33 at 21, 0.31-0.47 against 0.36-0.47 at 30, but 0.82-0.84
+# against 0.42-0.51 at 40 (10 impacts a period in both):
+#   python benchmarks/bench_long_runs.py [--configfile config/steel.yaml] --n 5 \
+#       --gamma 15 21 30 40 --periods 4000 --replicas 2
 #
 # The workflow writes every config's results under results/ (the paths are
 # fixed, and `snakemake -d` cannot move them: the Snakefile's configfile is
