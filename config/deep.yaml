@@ -31,7 +31,11 @@
 # 0.05-0.6 ms a period (it grows with the level: 1.4 impacts a period at
 # Gamma 10, 9.9 at 40), 0.30 ms on average over the grid: 968 runs x 10^5
 # periods = 9.7x10^7 periods, 8.0 CPU-hours (14.4 if every point cost what
-# Gamma 40 costs). A run is 0.5 CPU-min (0.9 at Gamma 40).
+# Gamma 40 costs). A run is 0.5 CPU-min (0.9 at Gamma 40). One run of the
+# full 10^5 periods at Gamma 30 (--gamma 30 --periods 100000 --replicas 1)
+# took 0.40 ms a period (the 4000-period runs there: 0.36-0.41), 45 MB in
+# memory, 14 MB in its file (the short runs' rate said 18), 390 MB peak RSS
+# for the whole process.
 # Memory: a run is 40 MB in memory (53 at Gamma 40), four fifths of it the
 # per-impact rows; a simulate job holds its batch's 16 runs and packs them
 # into one dataset, about 1.7 GB at most, plus the interpreter and the kernel's
