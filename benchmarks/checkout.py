@@ -1,7 +1,7 @@
 """Another commit of this repository, checked out for a benchmark to run against.
 
 A commit is extracted once (``git archive``) into results/checkouts/<hash>/
-and kept there: its kernels' numba cache (granpipe.kernels, keyed by the
+and kept there: its kernels' numba cache (granpipe.kernels.compiled, keyed by the
 sources' digest and numba's by the source folder) is then found again by the
 next benchmark, as this checkout's is, instead of a fresh temporary folder
 compiling everything anew each time.

@@ -28,7 +28,7 @@ import yaml
 
 from granpipe.batchfile import open_run
 from granpipe.datasets import open_dataset
-from granpipe.kernels import cache_root
+from granpipe.kernels.compiled import cache_root
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -97,7 +97,7 @@ class Workflow:
 
     def env(self) -> dict:
         # the tests' own kernel cache, not the copy's results/.numba: the kernels of
-        # every copy of the sources share it (granpipe.kernels), so a copy compiles nothing
+        # every copy of the sources share it (granpipe.kernels.compiled), so a copy compiles nothing
         return dict(os.environ, PYTHONPATH=str(self.root / "src"), NUMBA_CACHE_DIR=str(cache_root()))
 
     def write_config(self, config: dict) -> None:

@@ -32,8 +32,8 @@ from pathlib import Path
 from typing import Mapping
 
 from granpipe.kernels import layout as L
-from granpipe.restart import state_nbytes
 from granpipe.scene import Scene, SceneError
+from granpipe.stored_state import state_nbytes
 
 AVAILABLE_FRACTION = 0.5
 """Share of the available memory that one run may plan to use by default."""
@@ -53,13 +53,23 @@ def recorded_periods(scene: Scene) -> int:
     return scene.integration.periods - scene.integration.transient_periods
 
 
+def trajectory_capacity(scene: Scene) -> int:
+    """Rows of the trajectory buffer: the samples the windows hold at the
+    sampling interval, with a margin at each window's ends; a SceneError where
+    they are more than observables.trajectory_capacity."""
+    o = scene.observables
+    period = 1.0 / scene.drive.frequency_Hz
+    expected = sum((b - a) * period / o.trajectory_interval_s + 2 for a, b in o.trajectory_windows)
+    if expected > o.trajectory_capacity:
+        raise SceneError(
+            f"observables.trajectory_interval_s = {o.trajectory_interval_s!r}: the windows need "
+            f"{expected:.0f} samples, more than observables.trajectory_capacity = {o.trajectory_capacity}")
+    return int(expected) + 1
+
+
 def trajectory_rows(scene: Scene) -> int:
     """Rows of the trajectory buffer (0 when no trajectory is recorded)."""
-    if not scene.observables.trajectory:
-        return 0
-    from granpipe.simulate import trajectory_capacity
-
-    return trajectory_capacity(scene)
+    return trajectory_capacity(scene) if scene.observables.trajectory else 0
 
 
 def _capacities(scene: Scene) -> tuple[int, int]:

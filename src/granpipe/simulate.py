@@ -33,6 +33,7 @@ from granpipe.kernels.chain import Flags
 from granpipe.kernels.event import run_event
 from granpipe.kernels.verlet import run_verlet
 from granpipe.progress import Progress as _Progress
+from granpipe.resources import trajectory_capacity
 from granpipe.restart import final_state_digest  # noqa: F401  (part of this module's API)
 from granpipe.scene import Scene
 
@@ -156,19 +157,6 @@ def simulated_periods(scene: Scene) -> int:
     """Periods the kernel enters: all of them, or those up to integration.duration_s."""
     return min(scene.integration.periods,
                math.ceil(run_duration_s(scene) * scene.drive.frequency_Hz - 1e-9))
-
-
-def trajectory_capacity(scene: Scene) -> int:
-    o = scene.observables
-    period = 1.0 / scene.drive.frequency_Hz
-    expected = sum((b - a) * period / o.trajectory_interval_s + 2 for a, b in o.trajectory_windows)
-    if expected > o.trajectory_capacity:
-        from granpipe.scene import SceneError
-
-        raise SceneError(
-            f"observables.trajectory_interval_s = {o.trajectory_interval_s!r}: the windows need "
-            f"{expected:.0f} samples, more than observables.trajectory_capacity = {o.trajectory_capacity}")
-    return int(expected) + 1
 
 
 def trajectory_windows_s(scene: Scene, d: physics.Derived, first_period: int = 0) -> np.ndarray:

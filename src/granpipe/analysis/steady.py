@@ -46,9 +46,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import xarray as xr
-from numba import njit
 
-import granpipe.kernels  # noqa: F401  (before @njit below: the package's shared numba cache)
+from granpipe.kernels.compiled import njit  # the package's shared numba cache
 
 PENALTY_SCALE = 3.0
 """Multiplies the BIC-like penalty; larger finds fewer switches."""

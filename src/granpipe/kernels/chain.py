@@ -9,8 +9,7 @@ folds away.
 import math
 from collections import namedtuple
 
-from numba import njit
-
+from granpipe.kernels.compiled import njit
 from granpipe.kernels.layout import (
     F_DISSIPATION, F_ENERGY, F_EPISODES, F_GRAVITY, F_IMPACTS, F_TRAJECTORY, F_WALL_MOTION,
     P_AMPLITUDE, P_CLOSED_FORM, P_CONTACT_STEPS, P_DROP_RATIO, P_DT, P_END_TIME, P_ETA_SEP,

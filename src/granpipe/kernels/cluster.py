@@ -39,9 +39,8 @@ from collections import namedtuple
 import math
 
 import numpy as np
-from numba import njit
 
-from granpipe.kernels import NO_REFCOUNT
+from granpipe.kernels.compiled import NO_REFCOUNT, njit
 from granpipe.kernels import contact as law
 from granpipe.kernels.layout import CS_PHASE, PHASE_OPEN
 

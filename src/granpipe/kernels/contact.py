@@ -29,9 +29,7 @@ same closed forms in plain Python, as the theory the tests compare against
 
 import math
 
-from numba import njit
-
-from granpipe.kernels import NO_REFCOUNT
+from granpipe.kernels.compiled import NO_REFCOUNT, njit
 from granpipe.kernels.layout import PHASE_BAND, PHASE_COMPRESSION, PHASE_SEPARATION
 from granpipe.physics import HERTZ_DURATION_COEFF, HERTZ_ELASTIC_WEIGHT, HERTZ_TIME_TO_PEAK
 

@@ -38,7 +38,7 @@ Three regimes, side by side:
   share). Slower pairs are integrated. Width 0 is the exact sign switch.
 
 The driver (:func:`_event_periods`) is compiled without reference counting
-(``NO_REFCOUNT``, see :mod:`granpipe.kernels`), and so is every array-taking
+(``NO_REFCOUNT``, see :mod:`granpipe.kernels.compiled`), and so is every array-taking
 helper, either separately or inlined into the driver (``inline="always"``):
 numba's atomic increments and decrements of every array argument cost more
 than the step's arithmetic (over half the run time). Its scratch arrays are
@@ -56,9 +56,7 @@ than spin (simulate.STALL_MOVES_PER_CONTACT says how the bound was chosen).
 import math
 from collections import namedtuple
 
-from numba import njit
-
-from granpipe.kernels import NO_REFCOUNT
+from granpipe.kernels.compiled import NO_REFCOUNT, njit
 from granpipe.kernels import contact as law
 from granpipe.kernels import probes as pr
 from granpipe.kernels import recorders as rec

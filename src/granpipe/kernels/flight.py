@@ -11,10 +11,9 @@ safely jump without touching. No root can be skipped, grazing included
 
 import math
 
-from numba import njit
-
 from granpipe.kernels.chain import wall_offset
 from granpipe.kernels.cluster import FREE, is_watched_by_flight
+from granpipe.kernels.compiled import njit
 
 # Gap below which a free-flight root counts as reached [in units of the radius]:
 # a timing error of about 1e-12 R / v, far below every tolerance.

@@ -9,9 +9,8 @@ direction. The step is then retaken to the event (granpipe.kernels.event).
 
 import math
 
-from numba import njit
-
 from granpipe.kernels.cluster import SZ_WATCHED
+from granpipe.kernels.compiled import njit
 from granpipe.kernels.layout import CS_PHASE, PHASE_BAND, PHASE_COMPRESSION, PHASE_OPEN, PHASE_SEPARATION
 
 EV_NONE = 0

@@ -17,9 +17,8 @@ import math
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
 
-from granpipe.kernels import NO_REFCOUNT
+from granpipe.kernels.compiled import NO_REFCOUNT, njit
 from granpipe.kernels import contact as law
 from granpipe.kernels import recorders as rec
 from granpipe.kernels.chain import wall_offset

@@ -1,7 +1,7 @@
 """Cycle-counter probes for profiling the event kernel by part, compiled out by default.
 
 With GRANPIPE_KERNEL_PROFILE=1 in the environment at import, the kernels
-are compiled (into a cache folder of their own, see :mod:`granpipe.kernels`)
+are compiled (into a cache folder of their own, see :mod:`granpipe.kernels.compiled`)
 with probes that read the CPU's cycle counter (LLVM's ``readcyclecounter``,
 rdtsc on x86) around each part of the event driver and count what the
 driver decides (integrated contacts and why, steps by cluster size); the
@@ -18,8 +18,10 @@ import os
 
 import numpy as np
 from llvmlite import ir
-from numba import njit, types
+from numba import types
 from numba.extending import intrinsic
+
+from granpipe.kernels.compiled import njit
 
 PROFILE = os.environ.get("GRANPIPE_KERNEL_PROFILE", "") == "1"
 """Whether this process compiles the probes in (read once, at import)."""

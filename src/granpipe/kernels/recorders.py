@@ -20,9 +20,7 @@ below half in between count as two.
 
 import math
 
-from numba import njit
-
-from granpipe.kernels import NO_REFCOUNT
+from granpipe.kernels.compiled import NO_REFCOUNT, njit
 from granpipe.kernels.layout import (
     CS_ENTRY_SPEED, CS_MAX_OVERLAP, CS_PEAK_FORCE, CS_PEAK_TIME, CS_PHASE, CS_START, EP_CONTACT,
     EP_END, EP_ENTRY_SPEED, EP_EXIT_SPEED, EP_MAX_OVERLAP, EP_PEAK_FORCE, EP_PEAK_TIME, EP_START,

@@ -23,9 +23,7 @@ next move's first, and the one at a kernel call's end is taken there
 over (transient periods record nothing).
 """
 
-from numba import njit
-
-from granpipe.kernels import NO_REFCOUNT
+from granpipe.kernels.compiled import NO_REFCOUNT, njit
 from granpipe.kernels import contact as law
 from granpipe.kernels import recorders as rec
 from granpipe.kernels.chain import wall_offset

@@ -25,10 +25,10 @@ import math
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
 
 from granpipe.kernels import contact as law
 from granpipe.kernels.cluster import SZ_CLOSED, SZ_STEPPED, accelerations, stage_forces
+from granpipe.kernels.compiled import njit
 from granpipe.kernels.layout import (
     CS_ENTRY_SPEED, CS_PHASE, PA_DISSIPATED, PA_DURATION, PA_ELASTIC_INT, PA_KINETIC_INT, PA_WORK_LEFT,
     PA_WORK_RIGHT, PHASE_BAND, PHASE_SEPARATION,

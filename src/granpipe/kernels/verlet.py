@@ -24,9 +24,9 @@ the wall's (sin, cos) is resynchronised from the step counter.
 import math
 
 import numpy as np
-from numba import literally, njit
+from numba import literally
 
-from granpipe.kernels import NO_REFCOUNT
+from granpipe.kernels.compiled import NO_REFCOUNT, njit
 from granpipe.kernels import contact as law
 from granpipe.kernels import recorders as rec
 from granpipe.kernels.chain import read_chain, read_flags

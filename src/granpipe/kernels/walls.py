@@ -14,7 +14,7 @@ sin and cos at every event, flight and period start (tests/test_walls.py).
 
 import math
 
-from numba import njit
+from granpipe.kernels.compiled import njit
 
 ROTATION_MAX = 2.0 * math.pi / 1000.0
 """Largest omega h [rad] that :func:`rotation` is exact to rounding for."""
