@@ -265,6 +265,18 @@ TABLE: dict[str, Bad] = {
     "switch samples beyond capacity": Bad(None, None, "animations.switch.trajectory_interval_s",
                                           "observables.trajectory_capacity = 2000000",
                                           (("animations", "switch", "trajectory_interval_s"), 1.0e-9)),
+    "trajectory samples beyond capacity": Bad(None, None, "observables.trajectory_interval_s",
+                                              "observables.trajectory_capacity = 2000000",
+                                              (("studies", "fig2_positions", "observables",
+                                                "trajectory_interval_s"), 1.0e-8)),
+    # --- every run's memory estimate against its job's mem_mb, at parse time (issue 21)
+    "a study's runs beyond the job's memory": Bad(None, None, "", "", (("studies", "occupation", "periods"), 10**7),
+                                                  ("studies.occupation: a run (",
+                                                   "more than 0.5 of resources.simulate.mem_mb = 1000")),
+    "a sweep's runs beyond the job's memory": Bad(
+        None, None, "", "", (("studies", "coexistence", "continuation", "periods_per_step"), 3_000_000),
+        ("studies.coexistence.continuation: a sweep's run (",
+         "more than 0.5 of resources.continuation.mem_mb = 1000")),
     "clip frames beyond the limit": Bad(None, None, "", "", (("animations",), {
         "states": {"study": "fig2_positions", "periods": [38, 40]},
         "switch": {"study": "coexistence", "periods_before": 20, "periods_after": 20,

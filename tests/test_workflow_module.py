@@ -5,6 +5,7 @@ through it)."""
 
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 import sys
@@ -213,6 +214,99 @@ def test_occupation_runs_shorter_than_a_block_after_the_skip_are_refused():
     config["occupation"]["skip_periods"] = 590
     with pytest.raises(ConfigError, match=r"^studies.occupation.periods = 600: needs at least "
                                           r"occupation.skip_periods \+ occupation.block_periods = 615"):
+        Plan.from_config(config)
+
+
+# --- every run's memory against its job's -------------------------------------------
+
+def _estimate_bytes(scene: dict, first_period: int = 0) -> int:
+    from granpipe.resources import estimate_memory
+    from granpipe.scene import Scene
+
+    return estimate_memory(Scene.from_dict(scene), first_period).total_bytes
+
+
+def _mem_mb_for(nbytes: int) -> int:
+    """The least mem_mb whose share a run may plan to use holds nbytes."""
+    from granpipe.resources import AVAILABLE_FRACTION, MB
+
+    return math.ceil(nbytes / AVAILABLE_FRACTION / MB)
+
+
+def test_a_study_is_held_to_its_largest_run_with_what_its_shared_points_record():
+    """Fig. 2's Gamma = 20 is also Fig. 4's, whose episodes and fine trajectory it
+    records: that run sizes the study, and the bound is half the job's mem_mb."""
+    config = merged_config("config.yaml", "smoke.yaml")
+    plan = Plan.from_config(config)
+    shared = _estimate_bytes(plan.scenes[Point(20, 0.5, 5, 50)])
+    assert shared > 10 * _estimate_bytes(plan.scenes[Point(15, 0.5, 5, 50)])
+    config["resources"]["simulate"]["mem_mb"] = _mem_mb_for(shared)
+    Plan.from_config(config)
+    config["resources"]["simulate"]["mem_mb"] = _mem_mb_for(shared) - 1
+    with pytest.raises(ConfigError, match=rf"^studies.fig2_positions: a run \(Gamma = 20, phi = 0.5, N = 5, f = 50\) "
+                                          rf"needs about .* MB of memory \(largest parts: trajectory .*\), more than "
+                                          rf"0.5 of resources.simulate.mem_mb = {_mem_mb_for(shared) - 1} .* at least "
+                                          rf"{_mem_mb_for(shared)}$"):
+        Plan.from_config(config)
+
+
+def _sweep_config(directions: list[str], seeds: bool, periods_per_step: int, periods: int = 40) -> dict:
+    """The smoke config with one continuation scan (N = 2 at Gamma 16, 20, 24,
+    whose scenes record the same) and one impact a period, so that the
+    per-period records weigh."""
+    config = merged_config("config.yaml", "smoke.yaml")
+    config["scene"]["observables"]["impacts_per_period"] = 1
+    config["scene"]["integration"]["periods"] = periods
+    config["resources"]["simulate"]["mem_mb"] = 10**6
+    config["studies"]["coexistence"]["grid"]["N"] = [2]
+    config["studies"]["coexistence"]["continuation"].update(directions=directions, seeds=seeds,
+                                                            periods_per_step=periods_per_step)
+    return config
+
+
+@pytest.mark.parametrize("directions, last", [(["up"], 24), (["down"], 16), (["up", "down"], 16)])
+def test_a_sweep_is_held_to_its_last_step_which_spans_the_steps_before_it(directions, last):
+    """A step alone fits, but the branch's last step also holds the per-period
+    rows of the two steps it continues (at the sweep's far end)."""
+    from granpipe.workflow.plan import step_scene
+    from granpipe.scene import Scene
+
+    config = _sweep_config(directions, seeds=False, periods_per_step=1_000_000)
+    plan = Plan.from_config(config)
+    step = step_scene(Scene.from_dict(plan.scenes[Point(last, 0.5, 2, 50)]),
+                      config["studies"]["coexistence"]["continuation"]).to_dict()
+    alone, continued = _estimate_bytes(step), _estimate_bytes(step, 2_000_000)
+    # the kernel's per-period rows [float64 x NPA] of the steps before, and the start state
+    assert 0 < continued - alone - 2_000_000 * 8 * 8 < 1000
+    config["resources"]["continuation"]["mem_mb"] = _mem_mb_for(continued)
+    Plan.from_config(config)
+    config["resources"]["continuation"]["mem_mb"] = _mem_mb_for(alone) + 1
+    with pytest.raises(ConfigError, match=rf"^studies.coexistence.continuation: a sweep's run \(Gamma = {last}, "
+                                          rf"phi = 0.5, N = 2, f = 50: step 2 of the branch along the scan's 3 Gamma "
+                                          rf"values, continued after 2 x periods_per_step = 1000000 periods\) needs "
+                                          rf".*more than 0.5 of resources.continuation.mem_mb = {_mem_mb_for(alone) + 1} "):
+        Plan.from_config(config)
+
+
+def test_a_seeded_run_spans_the_replica_run_it_continues():
+    """Short steps seeded from long replica runs: the seeded runs' per-period
+    arrays span the replicas' periods; without seeds the same sweep fits."""
+    config = _sweep_config(["up", "down"], seeds=True, periods_per_step=30, periods=2_000_000)
+    config["resources"]["continuation"]["mem_mb"] = 200
+    with pytest.raises(ConfigError, match=r"^studies.coexistence.continuation: a sweep's run \(Gamma = 16, .*: a seeded "
+                                          r"run, continued after a replica run of integration.periods = 2000000 at the "
+                                          r"previous Gamma\) needs about 128.* MB"):
+        Plan.from_config(config)
+    config["studies"]["coexistence"]["continuation"]["seeds"] = False
+    Plan.from_config(config)
+
+
+def test_a_trajectory_beyond_its_buffer_is_refused_at_parse_time_naming_the_study():
+    config = merged_config("config.yaml", "smoke.yaml")
+    config["studies"]["fig2_positions"]["observables"]["trajectory_interval_s"] = 1e-8
+    with pytest.raises(ConfigError, match=r"^scene.observables.trajectory_interval_s = 1e-08: the windows need "
+                                          r"\d+ samples, more than observables.trajectory_capacity = 2000000 "
+                                          r"\(at Gamma = 15, phi = 0.5, N = 5, f = 50 of studies fig2_positions\)$"):
         Plan.from_config(config)
 
 

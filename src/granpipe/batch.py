@@ -32,6 +32,7 @@ from granpipe.datasets import CorruptDatasetError, open_dataset, write_netcdf
 from granpipe.scene import Scene
 from granpipe.starts import replica_attrs, replica_scene
 from granpipe.store import recipe_key
+from granpipe.workflow.plan import step_scene
 
 
 @dataclass
@@ -190,16 +191,6 @@ def replica_batch(runs: Mapping[str, Mapping], runs_path: str | Path, summaries_
     print(f"{timings.simulated} simulated, {timings.reused} reused; kernel {timings.kernel:.2f} s, "
           f"analysis {timings.analysis:.2f} s, I/O {timings.io:.2f} s", file=sys.stderr)
     return timings
-
-
-def step_scene(point_scene: Scene, continuation: Mapping[str, object]) -> Scene:
-    """A continuation step's scene: the point's, run for ``periods_per_step``
-    with impacts recorded from the step's analysis window on, no trajectory."""
-    return point_scene.replace(
-        integration={"periods": int(continuation["periods_per_step"]),
-                     "transient_periods": int(continuation["window"][0]), "duration_s": None},
-        observables={"trajectory_windows": []},
-        initial={"positions_m": None, "velocities_m_s": None})
 
 
 def step_analysis(continuation: Mapping[str, object]) -> dict[str, tuple[int, int]]:

@@ -255,11 +255,15 @@ def check_memory(scene: Scene, limit_bytes: int | None = None, first_period: int
     else:
         source = "the limit given"
     if estimate.total_bytes > limit_bytes:
-        largest = sorted(estimate.by_recording().items(), key=lambda item: -item[1])[:3]
-        parts = "; ".join(f"{name} {nbytes / MB:.6g} MB ({estimate.sized_by[name]})"
-                          for name, nbytes in largest if nbytes > 0)
         raise ResourceError(
             f"scene needs about {estimate.total_bytes / MB:.6g} MB of memory, more than the limit of "
             f"{limit_bytes / MB:.6g} MB ({source}; set {LIMIT_VARIABLE} or --memory-limit-mb to "
-            f"change it). Largest parts: {parts}")
+            f"change it). Largest parts: {largest_parts(estimate)}")
     return estimate
+
+
+def largest_parts(estimate: MemoryEstimate, count: int = 3) -> str:
+    """The ``count`` largest recordings of an estimate, each with the parameters that size it."""
+    largest = sorted(estimate.by_recording().items(), key=lambda item: -item[1])[:count]
+    return "; ".join(f"{name} {nbytes / MB:.6g} MB ({estimate.sized_by[name]})"
+                     for name, nbytes in largest if nbytes > 0)

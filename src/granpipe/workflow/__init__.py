@@ -4,6 +4,8 @@ is the glue that calls them: config in, names out).
 =================  ============================================================
 config             schema validation, axes and ranges, limits, window checks
 plan               points, studies, observable merging, scenes, batches, files
+limits             every count held to its limit, counted, never listed
+memory             every run's memory estimate held to its job's mem_mb
 sources            hashes of the package sources each stage computes with
 integrity          a cheap test that a result file is whole
 =================  ============================================================

@@ -11,8 +11,8 @@ graph is built. Each refusal is a ConfigError that names the study and the key:
 - every ladder setting's scene, and the ladders' counts (granpipe.counts).
 
 Like the rest of the parse step it imports nothing heavy (no numpy, numba or
-xarray), so a run's memory estimate (granpipe.resources, which needs the
-kernels' layout) is not made here.
+xarray). Every run's memory, against its job's, is held in
+granpipe.workflow.memory.
 """
 
 from __future__ import annotations

@@ -141,6 +141,11 @@ def merge_observables(requests: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
 
 def point_scene(base: Mapping[str, Mapping], point: Point, requests: Sequence[Mapping]) -> dict:
     """The scene of a point as a plain dict, validated by granpipe.scene."""
+    return make_point_scene(base, point, requests).to_dict()
+
+
+def make_point_scene(base: Mapping[str, Mapping], point: Point, requests: Sequence[Mapping]) -> Scene:
+    """The scene of a point (:func:`point_scene`, as a Scene)."""
     data = {section: dict(base.get(section) or {}) for section in base}
     data.setdefault("grains", {})["N"] = point.N
     data["tube"] = {"phi": point.phi}
@@ -148,10 +153,10 @@ def point_scene(base: Mapping[str, Mapping], point: Point, requests: Sequence[Ma
     data.setdefault("observables", {}).update(merge_observables(requests))
     if point.length:
         data.setdefault("integration", {}).update(zip(("periods", "transient_periods"), point.length))
-    return Scene.from_dict(data).to_dict()
+    return Scene.from_dict(data)
 
 
-def point_scenes(config: Mapping, points_of: Mapping[str, Sequence[Point]]) -> dict[Point, dict]:
+def point_scenes(config: Mapping, points_of: Mapping[str, Sequence[Point]]) -> dict[Point, Scene]:
     """Every point's scene; a point no scene can be made of is refused, naming
     its studies and the scene key."""
     requests: dict[Point, list] = {}
@@ -164,7 +169,7 @@ def point_scenes(config: Mapping, points_of: Mapping[str, Sequence[Point]]) -> d
     scenes = {}
     for point, asked in requests.items():
         try:
-            scenes[point] = point_scene(config["scene"], point, asked)
+            scenes[point] = make_point_scene(config["scene"], point, asked)
         except SceneError as err:
             raise ConfigError(f"scene.{err} (at {point_label(point)} of studies "
                               f"{', '.join(studies[point])})") from None
@@ -213,6 +218,17 @@ def check_occupation_runs(config: Mapping) -> None:
                           "so that a run holds one block to read")
 
 
+def step_scene(scene: Scene, continuation: Mapping[str, object]) -> Scene:
+    """A continuation step's scene: the point's ``scene``, run for ``periods_per_step``
+    with impacts recorded from the step's analysis window on, no trajectory
+    (granpipe.batch.continuation_sweep runs it; granpipe.workflow.memory sizes it)."""
+    return scene.replace(
+        integration={"periods": int(continuation["periods_per_step"]),
+                     "transient_periods": int(continuation["window"][0]), "duration_s": None},
+        observables={"trajectory_windows": []},
+        initial={"positions_m": None, "velocities_m_s": None})
+
+
 @dataclass(frozen=True)
 class Sweep:
     """One continuation sweep: a study's scan, in one direction."""
@@ -241,9 +257,11 @@ class Plan:
     @classmethod
     def from_config(cls, config: Mapping) -> "Plan":
         """All parse-time checks (after the schema's): ranges, grids, limits,
-        every point's scene and the analysis windows; ConfigError otherwise."""
+        every point's scene, the analysis windows and every run's memory
+        against its job's; ConfigError otherwise."""
         points_of = study_points(config["studies"], points_per_study_limit(config))
-        scenes = point_scenes(config, points_of)
+        scene_objects = point_scenes(config, points_of)
+        scenes = {point: scene.to_dict() for point, scene in scene_objects.items()}
         check_occupation_runs(config)
         for periods, transient in {(s["integration"]["periods"], s["integration"]["transient_periods"])
                                    for s in scenes.values()}:
@@ -261,8 +279,10 @@ class Plan:
                                   f"tabulated have sweeps ({', '.join(STATES_STUDIES)})")
             check_step_windows(settings, key("studies", name, "continuation"))
         from granpipe.workflow.limits import check_counts
+        from granpipe.workflow.memory import check_memory
 
         check_counts(config, points_of)
+        check_memory(config, points_of, scene_objects)
         return cls(points_of, scenes, config["batching"]["Gamma_bin_width"], replicas, counts, continuations)
 
     def batch_of(self, point: Point) -> tuple[str, str]:
