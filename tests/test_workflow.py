@@ -29,7 +29,7 @@ import yaml
 from config_files import config_file, merged_config
 from granpipe.batchfile import open_run
 from granpipe.datasets import open_dataset
-from granpipe.kernels import cache_root
+from granpipe.kernels.compiled import cache_root
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -98,7 +98,7 @@ class Workflow:
 
     def env(self) -> dict:
         # the tests' own kernel cache, not the copy's results/.numba: the kernels of
-        # every copy of the sources share it (granpipe.kernels), so a copy compiles nothing
+        # every copy of the sources share it (granpipe.kernels.compiled), so a copy compiles nothing
         return dict(os.environ, PYTHONPATH=str(self.root / "src"), NUMBA_CACHE_DIR=str(cache_root()))
 
     def write_config(self, config: dict) -> None:
