@@ -18,7 +18,8 @@ PACKAGE = Path(granpipe.__file__).parent
 # What each stage computes with, beyond its own script. Not scene.py (a changed
 # default changes the scenes, which are params already) nor variables.py (its
 # registry holds names and units, not numbers): editing them reruns nothing.
-SIMULATION = ("kernels/*.py", "simulate.py", "physics.py")
+SIMULATION = ("kernels/*.py", "simulate.py", "physics.py", "restart.py", "stored_state.py")
+"""What decides a run's numbers and the state it stores (restart: continued runs)."""
 ANALYSIS = ("analysis/*.py", "physics.py")
 ACCURACY = ("accuracy.py", "collide.py")
 
