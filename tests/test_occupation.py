@@ -230,6 +230,30 @@ def test_snapshot_fractions_count_the_runs_at_each_period():
     np.testing.assert_allclose(got[:, 4], [0.0, 0.0, 0.5, 0.5])
 
 
+def test_snapshots_count_only_the_runs_resolved_there_with_their_interval():
+    """At period 1000 the first run is between two plateaus: the fraction and its Wilson
+    interval are over the two runs resolved there, not over all three."""
+    from granpipe import cli
+    from granpipe.analysis.states import wilson_interval
+
+    rng = np.random.default_rng(11)
+    first = records(rng, np.full(4100, 3))
+    first[0][900:1100] += 0.5
+    runs = [run_states(*first), run_states(*records(rng, np.full(4100, 4))),
+            run_states(*records(rng, np.full(4100, 4)))]
+    np.testing.assert_array_equal(occ.snapshot_resolved_runs(runs, (500, 1000)), [3, 2])
+    ds = occ.occupation_dataset({(20.0, 0.5, 5, 50.0): runs}, draws=20, snapshot_periods=(500, 1000))
+    np.testing.assert_array_equal(ds["snapshot_runs"].squeeze().values, [3, 2])
+    at500, at1000 = cli._snapshot_rows(ds)[0]["snapshots"]
+    assert at500["runs"] == 3 and at500["levels"][3]["fraction"] == pytest.approx(1 / 3)
+    assert (at500["levels"][3]["low"], at500["levels"][3]["high"]) == pytest.approx(wilson_interval(1, 3))
+    assert at1000["runs"] == 2 and at1000["levels"][4]["fraction"] == 1.0
+    assert (at1000["levels"][4]["low"], at1000["levels"][4]["high"]) == pytest.approx(wilson_interval(2, 2))
+    occupation = ds["occupation"].squeeze().values[:6]
+    expected = 0.5 * np.abs(np.eye(6)[4] - occupation / occupation.sum()).sum()
+    assert at1000["distance"] == pytest.approx(expected)
+
+
 def test_onset_is_where_a_level_first_outweighs_the_one_below():
     gamma = np.array([15.0, 16.0, 17.0, 18.0])
     occupation = np.array([[0.9, 0.1, 0.0], [0.6, 0.4, 0.0], [0.2, 0.8, 0.0], [0.0, 0.3, 0.7]])

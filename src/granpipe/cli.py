@@ -6,7 +6,8 @@
     granpipe collide --partner wall --speed 1.0 --wall-speed 0.3 --json
     granpipe summarize run.nc --json
     granpipe animate run.nc -o chain.mp4 --window 995:1000 --fps 30
-    granpipe occupation --n 5 --gamma 17 21 25 --replicas 4 --periods 10000 -o occupation.nc
+    granpipe occupation --n 5 --gamma 17 21 25 --replicas 4 --periods 10000 --snapshots -o occupation.nc
+    granpipe hysteresis --n 3 --gamma 8 10 12 14 16 --dwell 300 1000 --sweeps 2 -o loops.nc
     granpipe parameters
 
 Options given on the command line override the scene file. Invalid input
@@ -351,6 +352,77 @@ def _occupation_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _snapshot_rows(occ) -> list[dict]:
+    """Per Gamma and snapshot period: the runs' fraction in each level with its 95 %
+    Wilson interval, against the level's occupation with its bootstrap interval; the
+    total-variation distance of the snapshot to the occupation and what as many draws
+    from the occupation itself reach (granpipe.analysis.occupation.snapshot_distance)."""
+    from granpipe.analysis.states import wilson_interval
+
+    rows = []
+    for gamma in occ["Gamma"].values:
+        point = occ.sel(Gamma=gamma).squeeze(("phi", "N", "f"))
+        resolved = float(point["occupation"].sum())
+        levels = [int(lv) for lv in point["level"].values if float(point["occupation"].sel(level=lv)) > 0.0
+                  or (point["snapshot_fraction"].sel(level=lv) > 0.0).any()]
+        long_run = {lv: {name: float(point[name].sel(level=lv)) / resolved for name in
+                         ("occupation", "occupation_low", "occupation_high")} for lv in levels}
+        snapshots = []
+        for period in point["snapshot_period"].values:
+            at = point.sel(snapshot_period=period)
+            runs = int(at["snapshot_runs"])
+            fractions = {}
+            for lv in levels:
+                p = float(at["snapshot_fraction"].sel(level=lv))
+                low, high = wilson_interval(round(p * runs), runs) if runs else (float("nan"),) * 2
+                fractions[lv] = {"fraction": p, "low": low, "high": high}
+            snapshots.append({"period": int(period), "runs": runs, "levels": fractions,
+                              "distance": float(at["snapshot_distance"])})
+        rows.append({"Gamma": float(gamma), "runs": int(point["runs"]), "occupation": long_run,
+                     "noise": float(point["snapshot_noise"]), "snapshots": snapshots})
+    return rows
+
+
+def _snapshot_table(rows: list[dict]) -> str:
+    lines = ["Snapshots against the occupation: fraction of the resolved runs in each level [95 % Wilson]; "
+             "the occupation over the resolved time [95 % bootstrap]; TV distance (noise: what as many "
+             "draws from the occupation reach)"]
+    def cell(p, low, high):
+        return f"{100 * p:3.0f}% [{100 * low:.0f}, {100 * high:.0f}]"
+    for row in rows:
+        lines.append(f"Gamma {row['Gamma']:g}, {row['runs']} runs, noise {row['noise']:.2f}")
+        for snap in row["snapshots"]:
+            parts = [f"n={lv}: " + cell(c["fraction"], c["low"], c["high"]) for lv, c in snap["levels"].items()]
+            lines.append(f"  period {snap['period']:6d} ({snap['runs']:3d} resolved)  TV {snap['distance']:.2f}  "
+                         + "; ".join(parts))
+        parts = [f"n={lv}: " + cell(c["occupation"], c["occupation_low"], c["occupation_high"])
+                 for lv, c in row["occupation"].items()]
+        lines.append("  occupation                       " + "; ".join(parts))
+    return "\n".join(lines)
+
+
+def _onset_rows(occ) -> list[dict]:
+    """Onset Gamma of each level n >= 1 (where its occupation first exceeds n - 1's) per N,
+    with its 95 % bootstrap interval; levels that never do are left out."""
+    rows = []
+    for n_grains in occ["N"].values:
+        at = occ.sel(N=n_grains).squeeze(("phi", "f"))
+        for level in range(1, int(n_grains) + 1):
+            onset = float(at["onset_Gamma"].sel(level=level))
+            if onset == onset:
+                rows.append({"N": int(n_grains), "level": level, "onset_Gamma": onset,
+                             "low": float(at["onset_Gamma_low"].sel(level=level)),
+                             "high": float(at["onset_Gamma_high"].sel(level=level))})
+    return rows
+
+
+def _onset_table(rows: list[dict]) -> str:
+    if not rows:
+        return "onset Gamma: none within the grid (give two or more Gamma)"
+    return "onset Gamma (occupation of n first above n - 1's) [95 %]: " + "; ".join(
+        f"N={r['N']} n={r['level']}: {r['onset_Gamma']:.1f} [{r['low']:.1f}, {r['high']:.1f}]" for r in rows)
+
+
 def _cmd_occupation(args: argparse.Namespace) -> int:
     from granpipe.datasets import write_netcdf
     from granpipe.longruns import occupation_of_points
@@ -361,12 +433,67 @@ def _cmd_occupation(args: argparse.Namespace) -> int:
     check_memory(scene, _memory_limit(args))
     output = None if args.output is None else _check_output(args.output)
     report = (lambda line: print(line, file=sys.stderr)) if args.progress else None
-    occ = occupation_of_points(scene, gammas, args.replicas, args.seed, progress=report)
+    occ = occupation_of_points(scene, gammas, args.replicas, args.seed, progress=report,
+                               snapshot_periods=args.snapshot_periods)
     if output is not None:
         write_netcdf(occ, output)
     rows = _occupation_rows(occ)
-    print(json.dumps(rows, indent=2) if args.json else _occupation_table(rows))
+    if args.json:
+        extra = {"snapshots": _snapshot_rows(occ)} if args.snapshots else {}
+        print(json.dumps({"points": rows, "onsets": _onset_rows(occ), **extra}, indent=2))
+        return 0
+    print(_occupation_table(rows))
+    print(_onset_table(_onset_rows(occ)))
+    if args.snapshots:
+        print(_snapshot_table(_snapshot_rows(occ)))
     return 0
+
+
+def _cmd_hysteresis(args: argparse.Namespace) -> int:
+    from granpipe.datasets import write_netcdf
+    from granpipe.longruns import hysteresis_of_dwells
+
+    scene = _load_scene(args)
+    output = None if args.output is None else _check_output(args.output)
+    report = (lambda line: print(line, file=sys.stderr)) if args.progress else None
+    loops = hysteresis_of_dwells(scene, args.gammas, args.dwells, args.sweeps, args.seed, progress=report)
+    if output is not None:
+        write_netcdf(loops, output)
+    rows = _hysteresis_rows(loops)
+    print(json.dumps(rows, indent=2) if args.json else _hysteresis_table(rows))
+    return 0
+
+
+def _hysteresis_rows(loops) -> list[dict]:
+    """Per dwell and sweep: the up and down branches' n per Gamma, each level's loop width
+    and the loop's area [Gamma] (granpipe.analysis.occupation.loop_widths)."""
+    rows = []
+    for dwell in loops["continuation_dwell"].values:
+        for k in loops["sweep_start"].values:
+            at = loops.sel(continuation_dwell=dwell, sweep_start=k).squeeze(("phi", "N", "f"))
+            width = at["loop_width"]
+            rows.append({"dwell_periods": int(dwell), "sweep_start": int(k),
+                         "Gamma": [float(g) for g in at["Gamma"].values],
+                         "up": [float(v) for v in at["branch_n_resonant"].sel(direction="up").values],
+                         "down": [float(v) for v in at["branch_n_resonant"].sel(direction="down").values],
+                         "loop_width": {int(lv): float(width.sel(level=lv)) for lv in width["level"].values
+                                        if lv > 0 and float(width.sel(level=lv)) == float(width.sel(level=lv))},
+                         "loop_area": float(at["loop_area"])})
+    return rows
+
+
+def _hysteresis_table(rows: list[dict]) -> str:
+    def branch(values):
+        return " ".join("-" if v != v else f"{v:.0f}" for v in values)
+    lines = []
+    for row in rows:
+        widths = ", ".join(f"n={lv}: {w:g}" for lv, w in row["loop_width"].items()) or "none"
+        lines.append(f"dwell {row['dwell_periods']} periods, sweep {row['sweep_start']}: loop width [Gamma] "
+                     f"{widths}; area {row['loop_area']:.1f}")
+        lines.append(f"  Gamma {row['Gamma'][0]:g} .. {row['Gamma'][-1]:g}")
+        lines.append(f"  up    {branch(row['up'])}")
+        lines.append(f"  down  {branch(row['down'])}")
+    return "\n".join(lines)
 
 
 def _scene_gamma(scene, gamma):
@@ -474,13 +601,39 @@ def build_parser() -> argparse.ArgumentParser:
     occ.add_argument("--replicas", type=_scalar, default=4,
                      help="runs a Gamma: replica 0 the paper's start, the others seeded random starts (default 4)")
     occ.add_argument("--seed", type=_scalar, default=20261216, help="seed of the random starts")
+    occ.add_argument("--snapshot-periods", type=_scalar, nargs="+", metavar="PERIOD",
+                     help="periods at which the runs' levels are counted against the occupation, each in "
+                          "[1, periods] (default 500 1000 2000 4000; NaN past the runs' end)")
     integration_options(occ)
     occ.add_argument("--progress", action=argparse.BooleanOptionalAction, default=False,
                      help="a line on stderr per finished run")
     occ.add_argument("--memory-limit-mb", type=_scalar, help="as for simulate")
     occ.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    occ.add_argument("--snapshots", action="store_true",
+                     help="also print the runs' levels at each snapshot period against the occupation")
     occ.add_argument("-o", "--output", help="also write the occupation Dataset (netCDF)")
     occ.set_defaults(func=_cmd_occupation, gamma=None, transient=None, trajectory=None, scene_of=None)
+
+    hys = sub.add_parser("hysteresis", help="continuation sweeps up and down in Gamma at several dwells "
+                                            "(periods a step): each level's loop width against the dwell")
+    hys.add_argument("--scene", help="scene YAML file (command-line options override it)")
+    hys.add_argument("--n", type=_scalar, help="number of grains N")
+    hys.add_argument("--phi", type=_scalar, help="filling fraction phi = N d / L")
+    hys.add_argument("--f", type=_scalar, help="drive frequency [Hz]")
+    hys.add_argument("--gamma", dest="gammas", type=_scalar, nargs="+", required=True, metavar="GAMMA",
+                     help="the sweep's Gammas, ascending (two or more)")
+    hys.add_argument("--dwell", dest="dwells", type=_scalar, nargs="+", required=True, metavar="PERIODS",
+                     help="periods a step, each at least 200 (100 to settle, then analysed)")
+    hys.add_argument("--sweeps", type=_scalar, default=1,
+                     help="sweeps a dwell and direction: sweep k from replica k's start, 0 the paper's (default 1)")
+    hys.add_argument("--seed", type=_scalar, default=20261216, help="seed of the random starts")
+    integration_options(hys)
+    hys.add_argument("--progress", action=argparse.BooleanOptionalAction, default=False,
+                     help="a line on stderr per step")
+    hys.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    hys.add_argument("-o", "--output", help="also write the loops' Dataset (netCDF)")
+    hys.set_defaults(func=_cmd_hysteresis, gamma=None, periods=None, transient=None, trajectory=None,
+                     scene_of=None)
 
     par = sub.add_parser("parameters", help="every scene parameter: default and allowed values")
     par.set_defaults(func=_cmd_parameters)

@@ -104,6 +104,7 @@ run_periods                 (...)                     1      periods of the long
 bootstrap_block_periods     (...)                     1      the bootstrap's time block
 snapshot_fraction           (..., snapshot_period,    1      runs in each level at periods 500 ... 4000
                             level)
+snapshot_runs               (..., snapshot_period)    1      runs resolved there (the fractions' denominator)
 snapshot_distance           (..., snapshot_period)    1      TV distance of the snapshot to occupation
 snapshot_noise              (...)                     1      that distance for K draws of the occupation
 paper_protocol_level        (...)                     1      run 0's level at period 1000 (-1: none)
@@ -554,6 +555,12 @@ def snapshot_fractions(runs: Sequence[RunStates], n_grains: int,
     return out
 
 
+def snapshot_resolved_runs(runs: Sequence[RunStates], periods: Sequence[int] = SNAPSHOT_PERIODS) -> np.ndarray:
+    """(period,) the number of runs whose level is resolved at each period: the
+    denominator of :func:`snapshot_fractions`."""
+    return np.array([sum(r.level_at(p) >= 0 for r in runs) for p in periods], dtype=float)
+
+
 def snapshot_distance(snapshot: np.ndarray, occupation: np.ndarray) -> np.ndarray:
     """Total-variation distance (period,) between the runs' fractions at each snapshot
     period, (period, level), and the long-run occupation (level,) renormalised over the
@@ -719,6 +726,8 @@ _VARIABLES = (
     ("snapshot_fraction", ("snapshot_period", "level"), "1",
      "fraction of the runs in each level at the period",
      "over the runs whose level is resolved there; the paper's protocol counts at period 1000"),
+    ("snapshot_runs", ("snapshot_period",), "1", "runs whose level is resolved at the period",
+     "the denominator of snapshot_fraction (its binomial interval)"),
     ("snapshot_distance", ("snapshot_period",), "1",
      "total-variation distance between the runs' fractions at the period and the occupation",
      "occupation renormalised over the resolved time; compare with snapshot_noise"),
@@ -746,6 +755,8 @@ def _register() -> None:
     register("level_to", ("level_to",), "1", "resonance level switched to")
     register("snapshot_period", ("snapshot_period",), "1", "period at which the runs' states are counted")
     register("continuation_dwell", ("continuation_dwell",), "1", "periods a continuation step lasts")
+    register("sweep_start", ("sweep_start",), "1", "the start of a pair of continuation sweeps",
+             "sweep k starts from replica k's start at its first Gamma (0: the paper's start)")
     register("loop_width", ("continuation_dwell", "phi", "N", "f", "level"), "1",
              "width in Gamma of the hysteresis loop of the level",
              "the Gamma where the up sweep first reaches the level minus the lowest Gamma the down "
@@ -824,6 +835,7 @@ def _fill(out: dict, index: tuple, stats: PointStatistics, runs: Sequence[RunSta
     out["transition_count"][index][:k, :k] = stats.transitions
     snapshot = snapshot_fractions(runs, n_grains, snapshot_periods)
     out["snapshot_fraction"][index][:, :k] = snapshot
+    out["snapshot_runs"][index][:] = snapshot_resolved_runs(runs, snapshot_periods)
     out["snapshot_distance"][index][:] = snapshot_distance(snapshot, stats.occupation)
     out["snapshot_noise"][index] = snapshot_noise(len(runs), stats.occupation)
     resolved = stats.occupation.sum()
