@@ -10,6 +10,7 @@ import pytest
 
 from granpipe import report
 from granpipe.figures import fig10_occupation, fig11_residence, save
+from test_answer import states  # noqa: F401 (the synthetic state table, a fixture)
 from test_occupation import synthetic_occupation
 
 
@@ -69,3 +70,68 @@ def test_captions_carry_the_numbers(occ):
     rates = occ["switch_rate"].sel(phi=0.5, N=5, f=50.0).values
     assert f"{report.number(rates.min(), 2)} to {report.number(rates.max(), 2)} switches per 1000 periods" in text
     assert "continuation step is 300 periods" in text
+
+
+def test_captions_set_the_paper_s_protocol_against_the_long_runs(occ):
+    text = report.fig10_numbers(occ)
+    one = occ.sel(phi=0.5, N=5, f=50.0)
+    paper = one["paper_protocol_level"].values
+    top = np.argmax(np.nan_to_num(one["occupation"].values), axis=1)
+    assert f"most occupied level at {int((paper == top).sum())} of 4 Gammas" in text
+    g21 = one.sel(Gamma=21.0)
+    low, high = float(g21["mean_level_low"]), float(g21["mean_level_high"])
+    assert low < float(g21["mean_level"]) < high
+    assert f"[{report.number(low, 3)}, {report.number(high, 3)}]" in text
+    text = report.fig11_numbers(occ)
+    worst = float(one["switch_rate"].max())
+    gamma = float(one["Gamma"].values[int(np.argmax(one["switch_rate"].values))])
+    assert (f"N = 5: residence" in text and f"metastable: a run of the paper's 1000 periods expects "
+            f"{report.number(worst, 2)} switches at most (Gamma {gamma:g})") in text
+
+
+def test_a_chain_that_never_switches_has_attractors():
+    from test_occupation import records, run_states
+    from granpipe.analysis import occupation
+
+    rng = np.random.default_rng(3)
+    runs = [run_states(*records(rng, np.full(4000, 2)), n_grains=3) for _ in range(2)]
+    occ = occupation.occupation_dataset({(20.0, 0.5, 3, 50.0): runs}, draws=20)
+    text = report.fig11_numbers(occ)
+    assert "N = 3: no residence ended within a run; 0 to 0 switches per 1000 periods; effectively attractors" in text
+    assert "no switch at Gamma 20 (lifetime > " in text
+
+
+def test_paper_against_occupation_counts_agreements_and_rare_levels():
+    import xarray as xr
+
+    def point(shares):
+        return xr.Dataset({"occupation": ("level", np.array(shares, float))})
+    pairs = [(17.0, 2, point([0.0, 0.1, 0.7, 0.2])), (19.0, 3, point([0.0, 0.0, 0.8, 0.2])),
+             (21.0, 3, point([0.0, 0.0, 0.4, 0.6])), (23.0, -1, point([0.0, 0.0, 0.0, 1.0]))]
+    text = report.paper_against_occupation(pairs, 3)
+    assert text == ("the paper's n is the long runs' most occupied level at 2 of 3 Gammas; a level holding "
+                    "under a quarter of their time at Gamma 19 (III, 20 % of the time)")
+
+
+def test_the_dwell_is_set_against_the_time_weighted_median_residence(occ):
+    assert report.weighted_median(np.array([100.0, 1000.0, 5000.0]), np.array([1.0, 3.0, 1.0])) == 1000.0
+    assert report.weighted_median(np.array([100.0, 1000.0]), np.array([3.0, 1.0])) == 100.0
+    one = occ.sel(phi=0.5, N=5, f=50.0)
+    tau, weight = one["residence_time"].values, np.nan_to_num(one["time_in_level"].values)
+    ok = np.isfinite(tau) & (weight > 0)
+    median = report.weighted_median(tau[ok], weight[ok])
+    line = report._dwell_line(occ, 5)
+    assert f"time-weighted median residence of {report.number(median, 2)} periods" in line
+    assert f"for {report.number(300 / median, 2)} of a lifetime" in line
+
+
+def test_fig5_sets_each_point_s_n_against_the_long_runs(occ, states):  # noqa: F811
+    import xarray as xr
+
+    one = occ.sel(phi=0.5, N=5, f=50.0)
+    top = np.argmax(np.nan_to_num(one["occupation"].values), axis=1)    # Gamma 17, 19, 21, 25
+    n = np.array([[top[0]], [top[1] + 1], [2.0]], float)                  # the last: no long runs at 18
+    sweep = xr.Dataset({"E_t_over_nE1": (("Gamma", "N"), np.ones((3, 1))), "n_resonant": (("Gamma", "N"), n)},
+                       coords={"Gamma": [17.0, 19.0, 18.0], "N": [5]})
+    text = report.fig5_numbers(sweep, states, occ)
+    assert "N = 5: the paper's n is the long runs' most occupied level at 1 of 2 Gammas" in text

@@ -331,13 +331,16 @@ def _occupation_rows(occ) -> list[dict]:
                 "occupation", "occupation_low", "occupation_high", "residence_time", "residence_time_low",
                 "residence_time_high", "residence_time_lower_bound")} | {"level": int(level)})
         rows.append({"Gamma": float(gamma), "runs": int(point["runs"]), "mean_level": float(point["mean_level"]),
+                     "mean_level_low": float(point["mean_level_low"]),
+                     "mean_level_high": float(point["mean_level_high"]),
                      "switch_rate_per_1000_periods": float(point["switch_rate"]),
                      "no_switch": bool(point["no_switch"]), "levels": levels})
     return rows
 
 
 def _occupation_table(rows: list[dict]) -> str:
-    lines = ["Gamma  runs  mean n  switches/1000 T  level: time fraction [95 %], mean residence [95 %] (periods)"]
+    lines = ["Gamma  runs  mean n [95 %]        switches/1000 T  level: time fraction [95 %], mean residence "
+             "[95 %] (periods)"]
     for row in rows:
         parts = []
         for lv in row["levels"]:
@@ -347,7 +350,8 @@ def _occupation_table(rows: list[dict]) -> str:
                 residence = f"{lv['residence_time']:.0f} [{lv['residence_time_low']:.0f}, {lv['residence_time_high']:.0f}]"
             parts.append(f"n={lv['level']}: {100 * lv['occupation']:.0f}% [{100 * lv['occupation_low']:.0f}, "
                          f"{100 * lv['occupation_high']:.0f}], {residence}")
-        lines.append(f"{row['Gamma']:5g}  {row['runs']:4d}  {row['mean_level']:6.2f}  "
+        mean = f"{row['mean_level']:.2f} [{row['mean_level_low']:.2f}, {row['mean_level_high']:.2f}]"
+        lines.append(f"{row['Gamma']:5g}  {row['runs']:4d}  {mean:18s}  "
                      f"{row['switch_rate_per_1000_periods']:15.2f}  " + "; ".join(parts))
     return "\n".join(lines)
 

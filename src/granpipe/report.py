@@ -13,15 +13,19 @@ figure            numbers                                                read fr
 fig2_positions    each panel's state: n, mode, E_t / E_1, switches       the runs' summaries
 fig3_phase        the linear fit per wall with standard errors           results/sweeps/fig3_phase_fit.nc
 fig4_collisions   contact durations measured and in closed form          the run's summary
-fig5_energy       the master equation's agreement, per point and state   fig5 sweep, coexistence states
+fig5_energy       the master equation's agreement, per point and state;  fig5 sweep, coexistence states,
+                  the paper's n against the long runs' levels            results/sweeps/occupation.nc
 fig6, fig7        points, modes found, coexistence, unresolved starts    the study's state table
 fig8_accuracy     each setting's errors and cost                         results/accuracy/...nc
 fig9_hysteresis   the sweeps' modes in order, coexistence ranges,        coexistence states
-                  mode I, where the paper's start is in a minority       (granpipe.analysis.answer)
+                  mode I, where the paper's start is in a minority;      (granpipe.analysis.answer),
+                  the step's dwell against the residence times           results/sweeps/occupation.nc
 fig10_occupation  per N: the mean level and the most occupied level       results/sweeps/occupation.nc
                   per Gamma with intervals, onsets, the paper's start
-fig11_residence   per N: residence range, switch rate, where no run       results/sweeps/occupation.nc
-                  switched and the lifetime bound there
+                  against the occupation
+fig11_residence   per N: attractors or metastable, residence range,       results/sweeps/occupation.nc
+                  switch rate, where no run switched and the lifetime
+                  bound there, switches expected in the paper's run
 ================  =====================================================  =========================
 
 :func:`clip_page` writes the page that shows a clip (a GIF) in the report:
@@ -140,7 +144,44 @@ def _ratio_stats(values: np.ndarray) -> str:
             f"{100 * answer.MASTER_TOLERANCE:g} % of 1")
 
 
-def fig5_numbers(sweep: xr.Dataset, states: xr.Dataset) -> str:
+PAPER_RUN_PERIODS = 1000
+"""The paper's protocol: one run of 1000 periods from its start, read at its end."""
+
+ATTRACTOR_MAX_SWITCHES_PER_1000 = 0.2
+"""At most this many switches per 1000 periods at every point of a chain makes its states
+effectively attractors on the paper's time scale: a 1000-period run then switches with
+probability under 1 - exp(-0.2) = 18 %. The long runs of issue 22 put N = 3 at <= 0.07
+and N = 4 at <= 0.17, and N = 5 at 0.5-1.05 over Gamma 17-23."""
+
+
+def _most_occupied(p: xr.Dataset, n_grains: int) -> int:
+    share = np.nan_to_num(p["occupation"].values[: n_grains + 1])
+    return int(np.argmax(share)) if share.sum() > 0 else -1
+
+
+def paper_against_occupation(pairs: Sequence[tuple[float, int, xr.Dataset]], n_grains: int) -> str:
+    """The paper's n at each Gamma, ``pairs`` (Gamma, n, the occupation's point), against the
+    long runs there: at how many Gammas it is the most occupied level, and where it is a level
+    that holds under a quarter of the time."""
+    pairs = [(g, n, p) for g, n, p in pairs if n >= 0]
+    if not pairs:
+        return "no Gamma shared with the long runs"
+    same = sum(n == _most_occupied(p, n_grains) for _, n, p in pairs)
+    rare = [f"{g:g} ({mode_name(n)}, {100 * float(np.nan_to_num(p['occupation'].values[n])):.0f} % of the time)"
+            for g, n, p in pairs if float(np.nan_to_num(p["occupation"].values[n])) < 0.25]
+    return (f"the paper's n is the long runs' most occupied level at {same} of {plural(len(pairs), 'Gamma')}"
+            + (f"; a level holding under a quarter of their time at Gamma {', '.join(rare)}" if rare else ""))
+
+
+def _occupation_at(occ: xr.Dataset, n_grains: int, gamma: float):
+    """The occupation's point at (N, Gamma), or None where the long runs have no such point."""
+    if n_grains not in occ["N"].values or gamma not in occ["Gamma"].values:
+        return None
+    p = occ.sel(N=n_grains, Gamma=gamma).isel(phi=0, f=0)
+    return p if np.isfinite(float(p["runs"])) else None
+
+
+def fig5_numbers(sweep: xr.Dataset, states: xr.Dataset, occ: xr.Dataset | None = None) -> str:
     lines = []
     ratio = final_state_view(sweep, "E_t_over_nE1")   # the values Fig. 5 draws
     for n_grains in sweep["N"].values:
@@ -153,6 +194,18 @@ def fig5_numbers(sweep: xr.Dataset, states: xr.Dataset) -> str:
             f"E_t / (n E_1) = {number(master['mean'], 4)} +- {number(master['std'], 2)} (s.d.), from "
             f"{number(master['min'], 4)} to {number(master['max'], 4)}; "
             f"{100 * master['within_tolerance']:.0f} % within {100 * master['tolerance']:g} % of 1")
+    if occ is not None and "n_resonant" in sweep:
+        n_paper = final_state_view(sweep, "n_resonant")
+        for n_grains in sweep["N"].values:
+            pairs = []
+            for gamma in n_paper["Gamma"].values:
+                p = _occupation_at(occ, int(n_grains), float(gamma))
+                n = n_paper.sel(Gamma=gamma, N=n_grains).values.ravel()[0]
+                if p is not None and np.isfinite(n):
+                    pairs.append((float(gamma), int(n), p))
+            if pairs:
+                lines.append(f"each point is one run of {PAPER_RUN_PERIODS} periods (the paper's protocol); "
+                             f"N = {int(n_grains)}: " + paper_against_occupation(pairs, int(n_grains)))
     return "The master equation against the measured energies:\n\n" + bullets(lines)
 
 
@@ -230,20 +283,46 @@ def _top_shares(p: xr.Dataset, n_grains: int) -> str:
     return ", ".join(f"{mode_name(k)} {_interval(100 * share[k], 100 * low[k], 100 * high[k], 3)} %" for k in top)
 
 
+def _mean_level(p: xr.Dataset) -> str:
+    """A point's mean level with its interval, where the dataset has one."""
+    if "mean_level_low" not in p:
+        return number(float(p["mean_level"]), 3)
+    return _interval(float(p["mean_level"]), float(p["mean_level_low"]), float(p["mean_level_high"]), 3)
+
+
 def fig10_numbers(occ: xr.Dataset) -> str:
     """Per N: each Gamma's mean level and its two most occupied levels with 95 % intervals,
     the onsets, and the runs behind them (granpipe.analysis.occupation)."""
     lines = []
     for n_grains, points in _at_points(occ):
-        parts = [f"Gamma {gamma:g}: mean n {number(float(p['mean_level']), 3)}; {_top_shares(p, n_grains)}"
+        parts = [f"Gamma {gamma:g}: mean n {_mean_level(p)}; {_top_shares(p, n_grains)}"
                  for gamma, p in points]
+        paper = [(gamma, int(p["paper_protocol_level"]), p) for gamma, p in points
+                 if np.isfinite(float(p["paper_protocol_level"]))]
         runs = int(np.nanmax([float(p["runs"]) for _, p in points])) if points else 0
         periods = int(np.nanmax([float(p["run_periods"]) for _, p in points])) if points else 0
         lines.append(f"N = {n_grains} ({plural(runs, 'run')} of {periods} periods a point): " + "; ".join(parts)
                      + ". Onsets (occupation above the level below's, 95 % bootstrap): "
-                     + (", ".join(_onsets(occ, n_grains)) or "none"))
+                     + (", ".join(_onsets(occ, n_grains)) or "none")
+                     + f". The paper's protocol (run 0 at period {PAPER_RUN_PERIODS}): "
+                     + paper_against_occupation(paper, n_grains))
     return ("Time in each level (% of the analysed time, 95 % block-bootstrap intervals), "
             "granpipe.analysis.occupation:\n\n" + bullets(lines))
+
+
+def _time_scale(points: Sequence[tuple[float, xr.Dataset]], rates: Sequence[float]) -> str:
+    """Whether a chain's states are effectively attractors on the paper's time scale
+    (:data:`ATTRACTOR_MAX_SWITCHES_PER_1000`), and what a run of the paper's length sees."""
+    finite = [r for r in rates if np.isfinite(r)]
+    if not finite:
+        return "no switch rate measured"
+    worst = max(finite)
+    at = [g for (g, _), r in zip(points, rates) if r == worst][0]
+    seen = f"a run of the paper's {PAPER_RUN_PERIODS} periods expects {number(worst * PAPER_RUN_PERIODS / 1000, 2)} " \
+           f"switches at most (Gamma {at:g})"
+    if worst <= ATTRACTOR_MAX_SWITCHES_PER_1000:
+        return f"effectively attractors: {seen}"
+    return f"metastable: {seen}, so its state at period {PAPER_RUN_PERIODS} is a snapshot of the hopping"
 
 
 def fig11_numbers(occ: xr.Dataset) -> str:
@@ -259,6 +338,7 @@ def fig11_numbers(occ: xr.Dataset) -> str:
         text = (f"N = {n_grains}: residence {number(min(taus), 2)} to {number(max(taus), 2)} periods"
                 if taus else f"N = {n_grains}: no residence ended within a run")
         text += (f"; {number(min(rates), 2)} to {number(max(rates), 2)} switches per 1000 periods" if rates else "")
+        text += "; " + _time_scale(points, rates)
         text += ("; no switch at Gamma " + ", ".join(f"{g:g} (lifetime > {number(b, 2)} periods, 95 %)"
                                                      for g, b in quiet) if quiet else "; a switch at every point")
         lines.append(text)
@@ -273,7 +353,33 @@ def _ranges(runs: Sequence[Mapping]) -> str:
     return ", ".join(f"{mode_name(r['n'])} ({r['Gamma_from']:g}-{r['Gamma_to']:g})" for r in runs) or "none resolved"
 
 
-def fig9_numbers(states: xr.Dataset) -> str:
+def weighted_median(values: np.ndarray, weights: np.ndarray) -> float:
+    """The smallest value at which the weights' cumulative share reaches one half."""
+    order = np.argsort(values)
+    share = np.cumsum(weights[order]) / weights.sum()
+    return float(values[order][np.searchsorted(share, 0.5)])
+
+
+def _dwell_line(occ: xr.Dataset, n_grains: int) -> str:
+    """The continuation step against the long runs' residence times at this N."""
+    dwell = occ.attrs.get("continuation_dwell_periods")
+    if dwell is None or n_grains not in occ["N"].values:
+        return ""
+    one = occ.sel(N=n_grains).isel(phi=0, f=0)
+    tau = one["residence_time"].values
+    weight = np.nan_to_num(one["time_in_level"].values)
+    finite = np.isfinite(tau) & (weight > 0)
+    if not finite.any():
+        bound = float(np.nanmax(np.where(weight > 0, one["residence_time_lower_bound"].values, np.nan)))
+        return (f"; a step of {number(float(dwell), 3)} periods against lifetimes over "
+                f"{number(bound, 2)} periods (no run switched): the loop is the states' own")
+    median = weighted_median(tau[finite], weight[finite])
+    return (f"; a step of {number(float(dwell), 3)} periods against a time-weighted median residence of "
+            f"{number(median, 2)} periods in the long runs, so each step holds a Gamma for "
+            f"{number(float(dwell) / median, 2)} of a lifetime")
+
+
+def fig9_numbers(states: xr.Dataset, occ: xr.Dataset | None = None) -> str:
     result = answer.answer(states)
     lines = []
     for n_grains, one in result["per_N"].items():
@@ -290,7 +396,8 @@ def fig9_numbers(states: xr.Dataset) -> str:
             f"two or more states at {coexist}; mode I "
             f"{'found at Gamma ' + ', '.join(f'{g:g}' for g in mode_one) if mode_one else 'never found'}"
             f"{f' (by replicas: {by_replicas})' if mode_one else ''}; "
-            f"the paper's start lands in a minority state at Gamma {minority}")
+            f"the paper's start lands in a minority state at Gamma {minority}"
+            + (_dwell_line(occ, int(n_grains)) if occ is not None else ""))
     return (f"The sweeps and the replicas ({plural(result['replicas'], 'start')} a point; phi = {result['phi']:g}, "
             f"f = {result['f']:g} Hz), granpipe.analysis.answer:\n\n" + bullets(lines))
 

@@ -11,11 +11,15 @@ CAPTION_DATA = {
     "fig5_energy": [
         "results/sweeps/fig5_energy.nc",
         "results/sweeps/coexistence_states.nc",
+        "results/sweeps/occupation.nc",
     ],
     "fig6_phase_diagram_phi": ["results/sweeps/fig6_phase_diagram_phi_states.nc"],
     "fig7_phase_diagram_N": ["results/sweeps/fig7_phase_diagram_N_states.nc"],
     "fig8_accuracy_cost": ["results/accuracy/fig8_accuracy_cost.nc"],
-    "fig9_hysteresis": ["results/sweeps/coexistence_states.nc"],
+    "fig9_hysteresis": [
+        "results/sweeps/coexistence_states.nc",
+        "results/sweeps/occupation.nc",
+    ],
     "fig10_occupation": ["results/sweeps/occupation.nc"],
     "fig11_residence": ["results/sweeps/occupation.nc"],
 }

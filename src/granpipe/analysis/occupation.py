@@ -90,7 +90,7 @@ name                        dims                      units  meaning
 occupation[_low, _high]     (..., level)              1      fraction of the time in the level, 95 % CI
 occupation_cumulative_*     (..., level)              1      CI of the summed occupation of 0..level
 unresolved_time_fraction    (...)                     1      time in no level (blocks across a jump)
-mean_level                  (...)                     1      time-averaged n over the resolved time
+mean_level[_low, _high]     (...)                     1      time-averaged n over the resolved time, 95 % CI
 time_in_level, level_exits  (..., level)              1      exposure [periods] and exits seen
 level_spans                 (..., level)              1      dwells seen, censored ones included
 residence_time[_low, _high] (..., level)              1      mean residence [periods], exact 95 % CI
@@ -701,6 +701,10 @@ _VARIABLES = (
     ("unresolved_time_fraction", (), "1", "fraction of the analysed time in no level",
      "locked blocks between two plateaus: mostly those that straddle a switch"),
     ("mean_level", (), "1", "time-averaged n over the resolved time"),
+    ("mean_level_low", (), "1", "lower end of the mean level's 95 % interval",
+     "percentile of the mean level of the occupation's bootstrap replicates"),
+    ("mean_level_high", (), "1", "upper end of the mean level's 95 % interval",
+     "percentile of the mean level of the occupation's bootstrap replicates"),
     ("time_in_level", ("level",), "1", "periods spent in the level, all runs together"),
     ("level_exits", ("level",), "1", "switches out of the level seen"),
     ("level_spans", ("level",), "1", "dwells (spans) in the level seen, censored ones included"),
@@ -847,6 +851,19 @@ def _fill(out: dict, index: tuple, stats: PointStatistics, runs: Sequence[RunSta
                "paper_protocol_level": float(max(runs[0].level_at(1000), -1))}
     for name, value in scalars.items():
         out[name][index] = value
+    out["mean_level_low"][index], out["mean_level_high"][index] = _mean_level_interval(stats.occupation_draws)
+
+
+def _mean_level_interval(draws: np.ndarray, confidence: float = CONFIDENCE) -> tuple[float, float]:
+    """Percentile interval of the mean level over the bootstrap replicates (draw, level)."""
+    resolved = draws.sum(axis=1)
+    keep = resolved > 0
+    if not keep.any():
+        return math.nan, math.nan
+    means = draws[keep] @ np.arange(draws.shape[1]) / resolved[keep]
+    alpha = 100.0 * (1.0 - confidence) / 2.0
+    low, high = np.percentile(means, [alpha, 100.0 - alpha])
+    return float(low), float(high)
 
 
 def _onsets(axes: Mapping[str, np.ndarray], occupation: np.ndarray, draws_at: Mapping[tuple, np.ndarray],
