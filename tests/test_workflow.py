@@ -307,16 +307,19 @@ def test_a_longer_continuation_step_reruns_the_sweeps_only(done):
 
 
 OCCUPATION_SCAN = "f50_N2_phi0.5_p8t0"  # the occupation study's runs: a scan of their own length
+OCCUPATION_CAPTIONS = ("fig5_energy", "fig9_hysteresis", "fig10_occupation", "fig11_residence")
+"""The captions that quote occupation.nc (workflow/rules/report.smk)."""
 
 
 def test_the_occupation_study_is_batches_of_its_own_aggregate_and_two_figures(done):
     """More replicas of the occupation study rerun its own batch (not the coexistence
-    study's batch of the same N and Gamma), occupation.nc, Figs. 10-11 and their captions."""
+    study's batch of the same N and Gamma), occupation.nc, Figs. 10-11 and the captions that
+    quote it (those of Figs. 5 and 9 set their points and steps against the long runs)."""
     done.write_config(with_change(TINY, lambda c: c["studies"]["occupation"].update(replicas=3)))
     assert done.planned() == Counter({
         ("simulate", batch(OCCUPATION_SCAN, 20)): 1, ("aggregate_occupation", ""): 1,
-        ("fig10_occupation", ""): 1, ("fig11_residence", ""): 1,
-        ("caption", "figure=fig10_occupation"): 1, ("caption", "figure=fig11_residence"): 1})
+        **{(figure, ""): 1 for figure in OCCUPATION_CAPTIONS},   # a figure includes its caption's numbers
+        **{("caption", f"figure={figure}"): 1 for figure in OCCUPATION_CAPTIONS}})
 
 
 def test_the_smoke_config_plans_the_occupation_study(tmp_path):
@@ -331,9 +334,9 @@ def test_the_smoke_config_plans_the_occupation_study(tmp_path):
 
 def test_occupation_block_settings_rerun_only_the_occupation_analysis(done):
     done.write_config(with_change(TINY, lambda c: c["occupation"].update(block_periods=3)))
-    assert set(done.planned()) == {("aggregate_occupation", ""), ("fig10_occupation", ""),
-                                   ("fig11_residence", ""), ("caption", "figure=fig10_occupation"),
-                                   ("caption", "figure=fig11_residence")}
+    assert set(done.planned()) == {("aggregate_occupation", ""),
+                                   *((figure, "") for figure in OCCUPATION_CAPTIONS),
+                                   *(("caption", f"figure={figure}") for figure in OCCUPATION_CAPTIONS)}
 
 
 def test_occupation_runs_too_short_for_a_block_are_one_clean_error(tiny):

@@ -423,8 +423,12 @@ def _onset_rows(occ) -> list[dict]:
 def _onset_table(rows: list[dict]) -> str:
     if not rows:
         return "onset Gamma: none within the grid (give two or more Gamma)"
+    def onset(r):
+        if r["onset_Gamma"] == float("-inf"):
+            return "below the grid"
+        return f"{r['onset_Gamma']:.1f} [{r['low']:.1f}, {r['high']:.1f}]"
     return "onset Gamma (occupation of n first above n - 1's) [95 %]: " + "; ".join(
-        f"N={r['N']} n={r['level']}: {r['onset_Gamma']:.1f} [{r['low']:.1f}, {r['high']:.1f}]" for r in rows)
+        f"N={r['N']} n={r['level']}: {onset(r)}" for r in rows)
 
 
 def _cmd_occupation(args: argparse.Namespace) -> int:
