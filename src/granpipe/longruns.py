@@ -73,7 +73,8 @@ def occupation_of_points(scene: Scene, gammas: Sequence[float], replicas: int, s
             states.setdefault(point_of(run), []).append(detect_states(run))
             if progress is not None:
                 progress(f"Gamma = {gamma:g}, replica {r}: {run.attrs['wall_clock_s']:.1f} s")
-    return occupation_dataset(states, snapshot_periods=snapshot_periods, attrs={"replica_seed": int(seed), "replica_velocity_scale": float(velocity_scale)})
+    return occupation_dataset(states, snapshot_periods=snapshot_periods,
+                              attrs={"replica_seed": int(seed), "replica_velocity_scale": float(velocity_scale)})
 
 
 SETTLE_PERIODS = 100
@@ -115,6 +116,24 @@ def sweep_levels(base: Scene, gammas: Sequence[float], dwell: int, start: Scene,
     return levels
 
 
+def _branches(base: Scene, gammas: Sequence[float], dwell: int, start_at: Callable[[float], Scene],
+              min_state_periods: int, progress: Callable[[str], None] | None) -> xr.Dataset:
+    """``branch_n_resonant`` (direction, Gamma, phi, N, f) of an up and a down sweep of
+    ``dwell`` periods a step, each from ``start_at(its first Gamma)``."""
+    from granpipe.analysis.states import DIRECTIONS
+    from granpipe.variables import make_dataset
+
+    n = np.full((len(DIRECTIONS), len(gammas)), np.nan)
+    for d, direction in enumerate(DIRECTIONS):
+        order = list(gammas) if direction == "up" else list(gammas)[::-1]
+        levels = sweep_levels(base, order, dwell, start_at(order[0]), min_state_periods, progress)
+        n[d] = levels if direction == "up" else levels[::-1]
+    coords = {"direction": np.array(DIRECTIONS), "Gamma": np.array(gammas, float),
+              "phi": np.array([float(base.tube.phi)]), "N": np.array([int(base.grains.N)]),
+              "f": np.array([float(base.drive.frequency_Hz)])}
+    return make_dataset({"branch_n_resonant": n[:, :, None, None, None]}, coords, attrs={})
+
+
 def hysteresis_of_dwells(scene: Scene, gammas: Sequence[float], dwells: Sequence[int], sweeps: int = 1,
                          seed: int = 20261216, velocity_scale: float = 1.0, min_state_periods: int | None = None,
                          progress: Callable[[str], None] | None = None) -> xr.Dataset:
@@ -124,10 +143,9 @@ def hysteresis_of_dwells(scene: Scene, gammas: Sequence[float], dwells: Sequence
     N, f) and ``loop_width`` (sweep_start, continuation_dwell, phi, N, f, level),
     ``loop_area`` (sweep_start, continuation_dwell, phi, N, f) [Gamma]."""
     from granpipe.analysis.occupation import hysteresis_widths
-    from granpipe.analysis.states import DIRECTIONS, MIN_STATE_PERIODS
+    from granpipe.analysis.states import MIN_STATE_PERIODS
     from granpipe.scene import PERIODS_MAX
     from granpipe.starts import replica_scene
-    from granpipe.variables import make_dataset
 
     sweeps = integer(1, REPLICAS_MAX).check("sweeps", sweeps)
     seed = integer(0, 2**63 - 1).check("seed", seed)
@@ -136,26 +154,20 @@ def hysteresis_of_dwells(scene: Scene, gammas: Sequence[float], dwells: Sequence
     dwells = sorted({integer(DWELL_MIN, PERIODS_MAX).check("dwell", d) for d in dwells})
     gammas = [scene.replace(drive={"Gamma": g, "amplitude_m": None}).drive.Gamma for g in gammas]
     if len(gammas) < 2 or any(b <= a for a, b in zip(gammas, gammas[1:])):
-        raise SceneError(f"gamma = [{', '.join(f'{g:g}' for g in gammas)}]: give at least two Gammas, in ascending order, none twice")
+        raise SceneError(f"gamma = [{', '.join(f'{g:g}' for g in gammas)}]: give at least two Gammas, "
+                         "in ascending order, none twice")
     if not dwells:
         raise SceneError("dwell: give at least one dwell [periods a step]")
     base = scene.replace(observables={"energy": True, "impacts": True, "episodes": False,
                                       "trajectory_windows": []})
-    point = {"phi": [float(scene.tube.phi)], "N": [int(scene.grains.N)], "f": [float(scene.drive.frequency_Hz)]}
+
+    def replica_scene_of(k: int):
+        return lambda gamma: replica_scene(base.replace(drive={"Gamma": gamma}), seed, k, velocity_scale)
+
     widths, branches = [], []
     for k in range(sweeps):
-        by_dwell = {}
-        for dwell in dwells:
-            n = np.full((len(DIRECTIONS), len(gammas)), np.nan)
-            for d, direction in enumerate(DIRECTIONS):
-                order = gammas if direction == "up" else gammas[::-1]
-                start = replica_scene(base.replace(drive={"Gamma": order[0]}), seed, k, velocity_scale)
-                levels = sweep_levels(base, order, dwell, start, min_state_periods, progress)
-                n[d] = levels if direction == "up" else levels[::-1]
-            by_dwell[float(dwell)] = make_dataset(
-                {"branch_n_resonant": n[:, :, None, None, None]},
-                {"direction": np.array(DIRECTIONS), "Gamma": np.array(gammas, float),
-                 **{name: np.array(v) for name, v in point.items()}}, attrs={})
+        by_dwell = {float(dwell): _branches(base, gammas, dwell, replica_scene_of(k), min_state_periods, progress)
+                    for dwell in dwells}
         widths.append(hysteresis_widths(by_dwell))
         branches.append(xr.concat(list(by_dwell.values()), dim="continuation_dwell")
                         .assign_coords(continuation_dwell=np.array(dwells, float)))
