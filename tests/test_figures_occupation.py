@@ -5,6 +5,8 @@ import matplotlib
 
 matplotlib.use("agg")
 
+import math
+
 import numpy as np
 import pytest
 
@@ -94,11 +96,18 @@ def test_a_chain_that_never_switches_has_attractors():
     from granpipe.analysis import occupation
 
     rng = np.random.default_rng(3)
-    runs = [run_states(*records(rng, np.full(4000, 2)), n_grains=3) for _ in range(2)]
-    occ = occupation.occupation_dataset({(20.0, 0.5, 3, 50.0): runs}, draws=20)
+    long_runs = [run_states(*records(rng, np.full(20_000, 2)), n_grains=3) for _ in range(2)]
+    short_runs = [run_states(*records(rng, np.full(4000, 2)), n_grains=3) for _ in range(2)]
+    occ = occupation.occupation_dataset({(20.0, 0.5, 3, 50.0): long_runs}, draws=20)
     text = report.fig11_numbers(occ)
-    assert "N = 3: no residence ended within a run; 0 to 0 switches per 1000 periods; effectively attractors" in text
+    # no switch in 40,000 periods: the rate's 95 % bound is -ln(0.05) / 40,000 per period
+    assert ("N = 3: no residence ended within a run; 0 to 0 switches per 1000 periods; effectively attractors: "
+            f"a run of the paper's 1000 periods expects 0 switches at most (Gamma 20) (95 % bound "
+            f"{report.number(1000 * math.log(20) / 40_000, 2)})") in text
     assert "no switch at Gamma 20 (lifetime > " in text
+    # 8000 periods without a switch cannot tell a lifetime of 5000 periods from an attractor
+    text = report.fig11_numbers(occupation.occupation_dataset({(20.0, 0.5, 3, 50.0): short_runs}, draws=20))
+    assert "too few periods to tell attractors from metastable states" in text
 
 
 def test_paper_against_occupation_counts_agreements_and_rare_levels():

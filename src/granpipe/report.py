@@ -148,9 +148,9 @@ PAPER_RUN_PERIODS = 1000
 """The paper's protocol: one run of 1000 periods from its start, read at its end."""
 
 ATTRACTOR_MAX_SWITCHES_PER_1000 = 0.2
-"""At most this many switches per 1000 periods at every point of a chain makes its states
-effectively attractors on the paper's time scale: a 1000-period run then switches with
-probability under 1 - exp(-0.2) = 18 %. The long runs of issue 22 put N = 3 at <= 0.07
+"""At most this many switches per 1000 periods at every point of a chain (by the rate's 95 %
+upper bound) makes its states effectively attractors on the paper's time scale: a 1000-period
+run then switches with probability under 1 - exp(-0.2) = 18 %. The long runs of issue 22 put N = 3 at <= 0.07
 and N = 4 at <= 0.17, and N = 5 at 0.5-1.05 over Gamma 17-23."""
 
 
@@ -165,7 +165,7 @@ def paper_against_occupation(pairs: Sequence[tuple[float, int, xr.Dataset]], n_g
     that holds under a quarter of the time."""
     pairs = [(g, n, p) for g, n, p in pairs if n >= 0]
     if not pairs:
-        return "no Gamma shared with the long runs"
+        return "no Gamma to compare (no resolved level at period 1000 there)"
     same = sum(n == _most_occupied(p, n_grains) for _, n, p in pairs)
     rare = [f"{g:g} ({mode_name(n)}, {100 * float(np.nan_to_num(p['occupation'].values[n])):.0f} % of the time)"
             for g, n, p in pairs if float(np.nan_to_num(p["occupation"].values[n])) < 0.25]
@@ -310,19 +310,34 @@ def fig10_numbers(occ: xr.Dataset) -> str:
             "granpipe.analysis.occupation:\n\n" + bullets(lines))
 
 
+def switch_rate_upper(p: xr.Dataset) -> float:
+    """One-sided 95 % upper bound on a point's switches per 1000 periods (Poisson on the count)."""
+    from granpipe.analysis.occupation import gamma_quantile
+
+    periods = float(p["analysed_periods"])
+    if not periods > 0:
+        return math.nan
+    return 1000.0 * gamma_quantile(int(p["switches"]) + 1, 0.95) / periods
+
+
 def _time_scale(points: Sequence[tuple[float, xr.Dataset]], rates: Sequence[float]) -> str:
     """Whether a chain's states are effectively attractors on the paper's time scale
-    (:data:`ATTRACTOR_MAX_SWITCHES_PER_1000`), and what a run of the paper's length sees."""
-    finite = [r for r in rates if np.isfinite(r)]
+    (:data:`ATTRACTOR_MAX_SWITCHES_PER_1000`, judged on each point's 95 % upper bound of
+    the rate, so that runs too short to see a switch prove nothing), and what a run of the
+    paper's length sees."""
+    finite = [(g, r, p) for (g, p), r in zip(points, rates) if np.isfinite(r)]
     if not finite:
         return "no switch rate measured"
-    worst = max(finite)
-    at = [g for (g, _), r in zip(points, rates) if r == worst][0]
-    seen = f"a run of the paper's {PAPER_RUN_PERIODS} periods expects {number(worst * PAPER_RUN_PERIODS / 1000, 2)} " \
-           f"switches at most (Gamma {at:g})"
-    if worst <= ATTRACTOR_MAX_SWITCHES_PER_1000:
-        return f"effectively attractors: {seen}"
-    return f"metastable: {seen}, so its state at period {PAPER_RUN_PERIODS} is a snapshot of the hopping"
+    gamma, worst, _ = max(finite, key=lambda t: t[1])
+    seen = (f"a run of the paper's {PAPER_RUN_PERIODS} periods expects "
+            f"{number(worst * PAPER_RUN_PERIODS / 1000, 2)} switches at most (Gamma {gamma:g})")
+    if worst > ATTRACTOR_MAX_SWITCHES_PER_1000:
+        return f"metastable: {seen}, so its state at period {PAPER_RUN_PERIODS} is a snapshot of the hopping"
+    upper = max(switch_rate_upper(p) for _, _, p in finite)
+    if upper <= ATTRACTOR_MAX_SWITCHES_PER_1000:
+        return f"effectively attractors: {seen} (95 % bound {number(upper, 2)})"
+    return (f"too few periods to tell attractors from metastable states: {seen}, but the 95 % bound on "
+            f"the rate reaches {number(upper, 2)} per 1000 periods")
 
 
 def fig11_numbers(occ: xr.Dataset) -> str:
