@@ -360,6 +360,8 @@ register("level", ("level",), "1", "resonance level n", "0: disordered (NRM, no 
 register("level_to", ("level_to",), "1", "resonance level switched to")
 register("snapshot_period", ("snapshot_period",), "1", "period at which the runs' states are counted")
 register("continuation_dwell", ("continuation_dwell",), "1", "periods a continuation step lasts")
+register("sweep_start", ("sweep_start",), "1", "the start of a pair of continuation sweeps",
+         "sweep k starts from replica k's start at its first Gamma (0: the paper's start)")
 register("loop_width", ("continuation_dwell", "phi", "N", "f", "level"), "1",
          "width in Gamma of the hysteresis loop of the level",
          "the Gamma where the up sweep first reaches the level minus the lowest Gamma the down "
@@ -383,6 +385,10 @@ OCCUPATION_POINT_VARIABLES = (
     ("unresolved_time_fraction", (), "1", "fraction of the analysed time in no level",
      "locked blocks between two plateaus: mostly those that straddle a switch"),
     ("mean_level", (), "1", "time-averaged n over the resolved time"),
+    ("mean_level_low", (), "1", "lower end of the mean level's 95 % interval",
+     "percentile of the mean level of the occupation's bootstrap replicates"),
+    ("mean_level_high", (), "1", "upper end of the mean level's 95 % interval",
+     "percentile of the mean level of the occupation's bootstrap replicates"),
     ("time_in_level", ("level",), "1", "periods spent in the level, all runs together"),
     ("level_exits", ("level",), "1", "switches out of the level seen"),
     ("level_spans", ("level",), "1", "dwells (spans) in the level seen, censored ones included"),
@@ -408,6 +414,8 @@ OCCUPATION_POINT_VARIABLES = (
     ("snapshot_fraction", ("snapshot_period", "level"), "1",
      "fraction of the runs in each level at the period",
      "over the runs whose level is resolved there; the paper's protocol counts at period 1000"),
+    ("snapshot_runs", ("snapshot_period",), "1", "runs whose level is resolved at the period",
+     "the denominator of snapshot_fraction (its binomial interval)"),
     ("snapshot_distance", ("snapshot_period",), "1",
      "total-variation distance between the runs' fractions at the period and the occupation",
      "occupation renormalised over the resolved time; compare with snapshot_noise"),

@@ -90,7 +90,7 @@ name                        dims                      units  meaning
 occupation[_low, _high]     (..., level)              1      fraction of the time in the level, 95 % CI
 occupation_cumulative_*     (..., level)              1      CI of the summed occupation of 0..level
 unresolved_time_fraction    (...)                     1      time in no level (blocks across a jump)
-mean_level                  (...)                     1      time-averaged n over the resolved time
+mean_level[_low, _high]     (...)                     1      time-averaged n over the resolved time, 95 % CI
 time_in_level, level_exits  (..., level)              1      exposure [periods] and exits seen
 level_spans                 (..., level)              1      dwells seen, censored ones included
 residence_time[_low, _high] (..., level)              1      mean residence [periods], exact 95 % CI
@@ -104,6 +104,7 @@ run_periods                 (...)                     1      periods of the long
 bootstrap_block_periods     (...)                     1      the bootstrap's time block
 snapshot_fraction           (..., snapshot_period,    1      runs in each level at periods 500 ... 4000
                             level)
+snapshot_runs               (..., snapshot_period)    1      runs resolved there (the fractions' denominator)
 snapshot_distance           (..., snapshot_period)    1      TV distance of the snapshot to occupation
 snapshot_noise              (...)                     1      that distance for K draws of the occupation
 paper_protocol_level        (...)                     1      run 0's level at period 1000 (-1: none)
@@ -554,6 +555,12 @@ def snapshot_fractions(runs: Sequence[RunStates], n_grains: int,
     return out
 
 
+def snapshot_resolved_runs(runs: Sequence[RunStates], periods: Sequence[int] = SNAPSHOT_PERIODS) -> np.ndarray:
+    """(period,) the number of runs whose level is resolved at each period: the
+    denominator of :func:`snapshot_fractions`."""
+    return np.array([sum(r.level_at(p) >= 0 for r in runs) for p in periods], dtype=float)
+
+
 def snapshot_distance(snapshot: np.ndarray, occupation: np.ndarray) -> np.ndarray:
     """Total-variation distance (period,) between the runs' fractions at each snapshot
     period, (period, level), and the long-run occupation (level,) renormalised over the
@@ -745,6 +752,7 @@ def _fill(out: dict, index: tuple, stats: PointStatistics, runs: Sequence[RunSta
     out["transition_count"][index][:k, :k] = stats.transitions
     snapshot = snapshot_fractions(runs, n_grains, snapshot_periods)
     out["snapshot_fraction"][index][:, :k] = snapshot
+    out["snapshot_runs"][index][:] = snapshot_resolved_runs(runs, snapshot_periods)
     out["snapshot_distance"][index][:] = snapshot_distance(snapshot, stats.occupation)
     out["snapshot_noise"][index] = snapshot_noise(len(runs), stats.occupation)
     resolved = stats.occupation.sum()
@@ -756,6 +764,19 @@ def _fill(out: dict, index: tuple, stats: PointStatistics, runs: Sequence[RunSta
                "paper_protocol_level": float(max(runs[0].level_at(1000), -1))}
     for name, value in scalars.items():
         out[name][index] = value
+    out["mean_level_low"][index], out["mean_level_high"][index] = _mean_level_interval(stats.occupation_draws)
+
+
+def _mean_level_interval(draws: np.ndarray, confidence: float = CONFIDENCE) -> tuple[float, float]:
+    """Percentile interval of the mean level over the bootstrap replicates (draw, level)."""
+    resolved = draws.sum(axis=1)
+    keep = resolved > 0
+    if not keep.any():
+        return math.nan, math.nan
+    means = draws[keep] @ np.arange(draws.shape[1]) / resolved[keep]
+    alpha = 100.0 * (1.0 - confidence) / 2.0
+    low, high = np.percentile(means, [alpha, 100.0 - alpha])
+    return float(low), float(high)
 
 
 def _onsets(axes: Mapping[str, np.ndarray], occupation: np.ndarray, draws_at: Mapping[tuple, np.ndarray],
