@@ -530,6 +530,13 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--contact-steps", type=_scalar, help="steps per contact duration of event")
         p.add_argument("--eta-sep", type=_scalar, help="energy restitution of a contact (scene default if omitted)")
 
+    def chain_options(p: argparse.ArgumentParser) -> None:
+        """The scene file and the chain of the long-run commands (Gamma is theirs to sweep)."""
+        p.add_argument("--scene", help="scene YAML file (command-line options override it)")
+        p.add_argument("--n", type=_scalar, help="number of grains N")
+        p.add_argument("--phi", type=_scalar, help="filling fraction phi = N d / L")
+        p.add_argument("--f", type=_scalar, help="drive frequency [Hz]")
+
     sim = sub.add_parser("simulate", help="simulate one scene and write a netCDF file")
     sim.add_argument("--scene", help="scene YAML file (command-line options override it)")
     sim.add_argument("--continue-from", metavar="RUN.nc",
@@ -599,10 +606,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     occ = sub.add_parser("occupation", help="long runs of many starts at each Gamma: the time in each "
                                             "resonance level, residence times and switch rates")
-    occ.add_argument("--scene", help="scene YAML file (command-line options override it)")
-    occ.add_argument("--n", type=_scalar, help="number of grains N")
-    occ.add_argument("--phi", type=_scalar, help="filling fraction phi = N d / L")
-    occ.add_argument("--f", type=_scalar, help="drive frequency [Hz]")
+    chain_options(occ)
     occ.add_argument("--gamma", dest="gammas", type=_scalar, nargs="+", required=True, metavar="GAMMA",
                      help="one or more Gamma")
     occ.add_argument("--periods", type=_scalar, help="periods of each run (the states hop after 10^2-10^4)")
@@ -624,10 +628,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     hys = sub.add_parser("hysteresis", help="continuation sweeps up and down in Gamma at several dwells "
                                             "(periods a step): each level's loop width against the dwell")
-    hys.add_argument("--scene", help="scene YAML file (command-line options override it)")
-    hys.add_argument("--n", type=_scalar, help="number of grains N")
-    hys.add_argument("--phi", type=_scalar, help="filling fraction phi = N d / L")
-    hys.add_argument("--f", type=_scalar, help="drive frequency [Hz]")
+    chain_options(hys)
     hys.add_argument("--gamma", dest="gammas", type=_scalar, nargs="+", required=True, metavar="GAMMA",
                      help="the sweep's Gammas, ascending (two or more)")
     hys.add_argument("--dwell", dest="dwells", type=_scalar, nargs="+", required=True, metavar="PERIODS",
