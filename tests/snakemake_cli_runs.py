@@ -37,11 +37,12 @@ def _child(workdir: str, argv: list[str], output: Path) -> None:
         try:
             snakemake_main(argv)
             code = 0
-        except SystemExit as exit_:   # as the interpreter ends on it: a message is printed, status 1
-            code = exit_.code if isinstance(exit_.code, int) or exit_.code is None else 1
-            if not isinstance(exit_.code, int) and exit_.code is not None:
+        except SystemExit as exit_:   # as the interpreter ends on it
+            if exit_.code is None or isinstance(exit_.code, int):
+                code = exit_.code or 0
+            else:   # a message: printed, status 1
                 print(exit_.code, file=sys.stderr)
-            code = code or 0
+                code = 1
     except BaseException:   # noqa: BLE001 - reported as the run's output, as the interpreter would
         traceback.print_exc()
     finally:

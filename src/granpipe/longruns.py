@@ -120,8 +120,8 @@ def _branches(base: Scene, gammas: Sequence[float], dwell: int, start_at: Callab
               min_state_periods: int, progress: Callable[[str], None] | None) -> xr.Dataset:
     """``branch_n_resonant`` (direction, Gamma, phi, N, f) of an up and a down sweep of
     ``dwell`` periods a step, each from ``start_at(its first Gamma)``."""
-    from granpipe.analysis.states import DIRECTIONS
     from granpipe.variables import make_dataset
+    from granpipe.workflow.plan import DIRECTIONS
 
     n = np.full((len(DIRECTIONS), len(gammas)), np.nan)
     for d, direction in enumerate(DIRECTIONS):
