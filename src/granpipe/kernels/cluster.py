@@ -50,9 +50,18 @@ ACTIVE = 2
 PAIR = 3
 
 Cluster = namedtuple("Cluster", ["role", "stepped", "closed", "watched", "sizes"])
-"""role: int64[N] (FREE, HALO, ACTIVE, PAIR); stepped: int64[N], the stepped
-grains (active and halo) in order; closed, watched: int64[C], the closed and
-the watched contacts in order; sizes: int64[3], how many of each (SZ_*)."""
+"""role: int64[N] (FREE, HALO, ACTIVE, PAIR); stepped: uint32[N], the stepped
+grains (active and halo) in order; closed, watched: uint32[C], the closed and
+the watched contacts in order; sizes: int64[3], how many of each (SZ_*).
+
+The index lists are unsigned because numba wraps a negative index around on
+every access through a signed one that it cannot prove non-negative (a load
+of the array's length, a compare and a select per array touched, and a
+register for each length): with int64 lists that was a quarter of a step at
+N = 5 and a third at N = 10 (docs/performance.md)."""
+
+INDEX = np.uint32
+"""The index lists' type (see Cluster)."""
 
 SZ_STEPPED = 0
 SZ_CLOSED = 1
@@ -66,8 +75,8 @@ closed ones (F = 0 for every open contact)."""
 
 @njit(cache=True)
 def new_cluster(n):
-    return Cluster(role=np.zeros(n, np.int64), stepped=np.zeros(n, np.int64),
-                   closed=np.zeros(n + 1, np.int64), watched=np.zeros(n + 1, np.int64),
+    return Cluster(role=np.zeros(n, np.int64), stepped=np.zeros(n, INDEX),
+                   closed=np.zeros(n + 1, INDEX), watched=np.zeros(n + 1, INDEX),
                    sizes=np.zeros(3, np.int64))
 
 

@@ -292,12 +292,7 @@ def _horizons(fl, k, state, pairs, t, t_period_end):
     """(how far the next move may go, how far a closed-form pair starting now may
     last) [s]: the period's end and any open pair's end; the period's end. Trajectory
     samples bound nothing: they are read off the moves (kernels.samples)."""
-    horizon = t_period_end
-    cf_horizon = horizon
-    for c in range(1, state.x.shape[0]):
-        if pairs.end[c] < horizon:
-            horizon = pairs.end[c]
-    return horizon, cf_horizon
+    return min(t_period_end, pairs.soonest[0]), t_period_end
 
 
 @njit(cache=True, inline="always")

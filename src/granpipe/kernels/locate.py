@@ -9,6 +9,7 @@ direction. The step is then retaken to the event (granpipe.kernels.event).
 
 import math
 
+from granpipe.kernels import probes as pr
 from granpipe.kernels.cluster import SZ_WATCHED
 from granpipe.kernels.compiled import njit
 from granpipe.kernels.layout import CS_PHASE, PHASE_BAND, PHASE_COMPRESSION, PHASE_OPEN, PHASE_SEPARATION
@@ -21,6 +22,11 @@ EV_RELOAD = 4
 
 NOT_IN_STEP = 2.0
 """What the crossing searches return when no crossing lies in [0, 1]."""
+
+CROSSING_MARGIN = 1e-12
+"""A rate's quadratic that keeps this share of its coefficients' size from its level
+over the whole step cannot cross it: the search, whose evaluations err by a few
+units in the last place, is skipped (_stays_below)."""
 
 
 @njit(cache=True, inline="always")
@@ -36,6 +42,7 @@ def first_crossing(b0, b1, b2, b3, upward):
     The cubic is split at its extrema into monotonic pieces, so a double
     crossing inside the interval (a grazing contact) is found too.
     """
+    pr.count(pr.C_CROSSINGS, 1)
     r1 = 2.0
     r2 = 2.0
     qa = 3.0 * b3
@@ -102,9 +109,33 @@ def rate_crossing(beyond_at_start, level, upward, rate_end, b1, b2, b3, h):
     a quadratic that bends back (b3 < 0 upwards) may cross and return within the step."""
     if beyond_at_start:
         return 0.0
+    if upward and rate_end <= level and b3 < 0.0:
+        if _stays_below(b1 - h * level, 2.0 * b2, 3.0 * b3):
+            pr.count(pr.C_CROSSINGS_SKIPPED, 1)
+            return NOT_IN_STEP
+    elif not upward and rate_end >= level and b3 > 0.0:
+        if _stays_below(-(b1 - h * level), -2.0 * b2, -3.0 * b3):
+            pr.count(pr.C_CROSSINGS_SKIPPED, 1)
+            return NOT_IN_STEP
     if (rate_end > level or b3 < 0.0) if upward else (rate_end < level or b3 > 0.0):
         return first_crossing(b1 - h * level, 2.0 * b2, 3.0 * b3, 0.0, upward)
     return NOT_IN_STEP
+
+
+@njit(cache=True, inline="always")
+def _stays_below(q0, q1, q2):
+    """Whether q0 + q1 th + q2 th^2 (q2 < 0) stays below zero on [0, 1] by a margin of
+    CROSSING_MARGIN of its coefficients, far beyond the rounding of the search's own
+    evaluations: then :func:`first_crossing` would find no crossing either, and
+    is skipped (the common case: a closed contact's rate, bending back, far from
+    its next level). Its maximum there is at an end or at the vertex -q1 / (2 q2)."""
+    margin = CROSSING_MARGIN * (abs(q0) + abs(q1) + abs(q2))
+    if q0 >= -margin or q0 + q1 + q2 >= -margin:
+        return False
+    # inside (0, 1) the vertex's value q0 - q1^2 / (4 q2), without dividing
+    if 0.0 < q1 < -2.0 * q2:
+        return 4.0 * q2 * q0 - q1 * q1 > -4.0 * q2 * margin
+    return True
 
 
 @njit(cache=True, inline="always")

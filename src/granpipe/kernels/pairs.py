@@ -35,10 +35,12 @@ _GL_WEIGHTS = 0.5 * _GL_WEIGHTS
 PSI_PEAK = (0.5 * math.pi) ** 0.8
 """The compression's end in the variable psi of :func:`_hertz_time`."""
 
-Pairs = namedtuple("Pairs", ["end", "start", "xcm", "vcm", "speed", "ratio", "grain"])
+Pairs = namedtuple("Pairs", ["end", "start", "xcm", "vcm", "speed", "ratio", "grain", "soonest"])
 """Closed-form pairs by contact c (float64[C]): end time (inf: none) and start [s],
 centre of mass [m] and its velocity [m/s] at the start, entry speed [m/s],
-kinetic-energy ratio; grain: int64[N], the contact of a grain's pair or -1."""
+kinetic-energy ratio; grain: int64[N], the contact of a grain's pair or -1;
+soonest: float64[1], the earliest end among them [s] (inf: none), so that the
+driver's every move need not scan the chain for it."""
 
 
 # why pair_window refuses a pair (negative, so that any of them reads "no pair")
@@ -53,7 +55,7 @@ NO_PAIR_GAP = -5.0                # a neighbour or a wall may touch it within th
 def no_pairs(n):
     end = np.full(n + 1, math.inf)
     return Pairs(end=end, start=end.copy(), xcm=end.copy(), vcm=end.copy(), speed=end.copy(),
-                 ratio=end.copy(), grain=np.full(n, -1, np.int64))
+                 ratio=end.copy(), grain=np.full(n, -1, np.int64), soonest=np.full(1, math.inf))
 
 
 @njit(cache=True, **NO_REFCOUNT)
@@ -159,6 +161,7 @@ def open_pair(c, t, tau, speed, x, v, pairs, k, e):
         tau += law.ramp_duration_shift(e.ramp_d, e.mu_grain, k.switch_width, k.k_grain, dmax)
         pairs.ratio[c] += e.ramp_c * (k.switch_width / speed) ** 2
     pairs.end[c] = t + tau
+    pairs.soonest[0] = min(pairs.soonest[0], pairs.end[c])
     pairs.start[c] = t
     pairs.xcm[c] = 0.5 * (x[c - 1] + x[c])
     pairs.vcm[c] = 0.5 * (v[c - 1] + v[c])
@@ -172,11 +175,16 @@ def release_pairs(fl, k, e, state, recordings, pairs, t, p):
     """Let every pair that has ended by t leave: grains at their exit state, the
     collision's energy integrals into period p, its episode recorded. Returns
     whether one did (the grains fly again)."""
+    if pairs.soonest[0] > t:
+        return False
     x, v, cs = state.x, state.v, state.contacts
     n = x.shape[0]
     g = k.gravity
     released = False
+    soonest = math.inf
     for c in range(1, n):
+        if pairs.end[c] > t:
+            soonest = min(soonest, pairs.end[c])
         if pairs.end[c] <= t:
             released = True
             state.counters[SC_EVENTS] += 1
@@ -207,6 +215,7 @@ def release_pairs(fl, k, e, state, recordings, pairs, t, p):
                                    dmax)
                 rec.close_episode(cs, c, pairs.end[c], restitution * u, start >= k.record_from, recordings)
             pairs.end[c] = math.inf
+    pairs.soonest[0] = soonest
     return released
 
 

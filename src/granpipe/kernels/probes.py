@@ -67,12 +67,15 @@ COUNT_NAMES = (
     "stepped_grains",                 # sum over steps of the stepped grains
     "flights",                        # free-flight moves
     "events_start", "events_switch", "events_end", "events_reload",
+    "crossing_searches",              # root searches on a step's cubic or its rate (locate.first_crossing)
+    "crossing_searches_skipped",      # rate searches that locate._stays_below proved needless
 )
 N_COUNTS = len(COUNT_NAMES)
 C_FIRST = 2 * N_PARTS
 (C_WALL, C_NO_CLOSED_FORM, C_SLOW, C_OVERLAP_LIMIT, C_HORIZON, C_NEIGHBOUR_CLOSED, C_NEIGHBOUR_PAIR, C_GAP,
  C_CLOSED_FORM, C_STEPS_1, C_STEPS_2, C_STEPS_3, C_RETAKEN, C_BAND, C_STEPPED_GRAINS, C_FLIGHTS,
- C_EV_START, C_EV_SWITCH, C_EV_END, C_EV_RELOAD) = range(C_FIRST, C_FIRST + N_COUNTS)
+ C_EV_START, C_EV_SWITCH, C_EV_END, C_EV_RELOAD, C_CROSSINGS, C_CROSSINGS_SKIPPED,
+ ) = range(C_FIRST, C_FIRST + N_COUNTS)
 
 TOTALS = np.zeros(C_FIRST + N_COUNTS, np.int64)
 """The probes' running totals (cycles and calls per part, then the counts); zero it to restart."""
