@@ -134,11 +134,17 @@ def is_watched_by_flight(role, c, n):
 
 
 @njit(cache=True, inline="always")
+def grain_acceleration(force, i, inv_mass, gravity):
+    """Grain i's acceleration [m/s^2] from the contact forces [N] on its two sides."""
+    return (force[i] - force[i + 1]) * inv_mass + gravity
+
+
+@njit(cache=True, inline="always")
 def accelerations(cl, force, acc, inv_mass, gravity):
     """acc [m/s^2] of the stepped grains from the contact forces [N]."""
     for j in range(cl.sizes[SZ_STEPPED]):
         i = cl.stepped[j]
-        acc[i] = (force[i] - force[i + 1]) * inv_mass + gravity
+        acc[i] = grain_acceleration(force, i, inv_mass, gravity)
 
 
 @njit(cache=True, inline="always")
@@ -207,7 +213,7 @@ def evaluate_all(k, cs, x, v, off, vw, start, end, acc, inv_mass):
             ev.elastic[c] = elastic
             ev.force[c] = force
     for i in range(n):
-        acc[i] = (start.force[i] - start.force[i + 1]) * inv_mass + k.gravity
+        acc[i] = grain_acceleration(start.force, i, inv_mass, k.gravity)
 
 
 @njit(cache=True, inline="always")

@@ -66,7 +66,7 @@ from granpipe.kernels.cluster import (
     new_contacts, watched_geometry,
 )
 from granpipe.kernels.contact import ramp_collision_coefficients
-from granpipe.kernels.flight import fly, kinetic_integral, next_contact
+from granpipe.kernels.flight import fly, next_contact
 from granpipe.kernels.layout import (
     CS_ENTRY_SPEED, CS_MAX_OVERLAP, CS_PHASE, CS_START, KS_NEXT_SAMPLE, KS_TIME, OK, PA_DURATION,
     PA_ENERGY_START, PA_GRAVITY_WORK, PA_KINETIC_INT, PHASE_BAND, PHASE_COMPRESSION, PHASE_OPEN,
@@ -222,12 +222,12 @@ def _event_periods(fl, k, e, state, recordings, w, pairs, period_from, period_to
                 event_kind = EV_NONE
                 event_c = -1
                 event_target = PHASE_OPEN
-                if fl.energy:
-                    per[p, PA_KINETIC_INT] += kinetic_integral(k, v, cl.role, t_new - t)
-                    per[p, PA_DURATION] += t_new - t
                 if fl.trajectory and state.scalars[KS_NEXT_SAMPLE] < t_new:
                     samples_in_move(fl, k, e, state, recordings, cl.role, pairs, w.stages, t, t_new, 0.0, False)
-                fly(k, x, v, w.stages.acc, cl.role, t_new - t)
+                ke_int = fly(k, x, v, w.stages.acc, cl.role, t_new - t)
+                if fl.energy:
+                    per[p, PA_KINETIC_INT] += ke_int
+                    per[p, PA_DURATION] += t_new - t
                 sin_t, cos_t = anchor(t_new, k.omega, fl.wall_motion)
                 pr.count(pr.C_FLIGHTS, 1)
                 t_part = pr.toc(pr.P_FLIGHT, t_part)
@@ -379,13 +379,16 @@ def _advance_step(fl, k, e, state, recordings, w, t_new, h, sin0, cos0, sin1, co
         _, vw, aw = walls(sin0, cos0, k.amplitude, k.omega)
         _, vw1, aw1 = walls(sin1, cos1, k.amplitude, k.omega)
         step_energy(k, e, cs, cl, st, w.start, w.end, state.v, h, vw, aw, vw1, aw1, recordings.per_period, p)
-        recordings.per_period[p, PA_KINETIC_INT] += kinetic_integral(k, state.v, cl.role, h)
     t_part = pr.toc(pr.P_ENERGY, t_part)
     _follow_step(fl, k, state, recordings, w, t_new, recording)
     t_part = pr.toc(pr.P_RECORDERS, t_part)
     take_step(cl, st, state.x, state.v)
     keep_end(cl, w.start, w.end)
-    fly(k, state.x, state.v, st.acc, cl.role, h)
+    # the free grains' kinetic energy follows the stepped grains' (step_energy) into
+    # the period's integral, as it always has: the same sum in the same order
+    ke_int = fly(k, state.x, state.v, st.acc, cl.role, h)
+    if fl.energy:
+        recordings.per_period[p, PA_KINETIC_INT] += ke_int
     pr.toc(pr.P_ADVANCE, t_part)
     return True
 

@@ -58,25 +58,18 @@ def next_contact(k, wall_motion, x, v, role, t, horizon):
 
 
 @njit(cache=True, inline="always")
-def kinetic_integral(k, v, role, dt):
-    """int (m/2) v^2 dt [J s] of the free grains over a flight of dt [s], exactly."""
+def fly(k, x, v, acc, role, dt):
+    """Move the free grains exactly over dt [s]; returns their int (m/2) v^2 dt [J s]
+    over the flight, exactly (one pass over the chain for both)."""
     g = k.gravity
     ke_int = 0.0
-    for i in range(v.shape[0]):
-        if role[i] == FREE:
-            ke_int += v[i] * v[i] * dt + v[i] * g * dt * dt + g * g * dt * dt * dt / 3.0
-    return 0.5 * k.mass * ke_int
-
-
-@njit(cache=True, inline="always")
-def fly(k, x, v, acc, role, dt):
-    """Move the free grains exactly over dt [s]."""
-    g = k.gravity
     for i in range(x.shape[0]):
         if role[i] == FREE:
+            ke_int += v[i] * v[i] * dt + v[i] * g * dt * dt + g * g * dt * dt * dt / 3.0
             x[i] += v[i] * dt + 0.5 * g * dt * dt
             v[i] += g * dt
             acc[i] = g
+    return 0.5 * k.mass * ke_int
 
 
 @njit(cache=True)

@@ -27,7 +27,7 @@ from collections import namedtuple
 import numpy as np
 
 from granpipe.kernels import contact as law
-from granpipe.kernels.cluster import SZ_CLOSED, SZ_STEPPED, accelerations, stage_forces
+from granpipe.kernels.cluster import SZ_CLOSED, SZ_STEPPED, accelerations, grain_acceleration, stage_forces
 from granpipe.kernels.compiled import njit
 from granpipe.kernels.layout import (
     CS_ENTRY_SPEED, CS_PHASE, PA_DISSIPATED, PA_DURATION, PA_ELASTIC_INT, PA_KINETIC_INT, PA_WORK_LEFT,
@@ -130,16 +130,19 @@ def rkn4_step(k, e, cs, cl, st, end, x, v, sin0, cos0, h):
         xs[i] = x[i] + 0.5 * h * v[i] + 0.125 * h * h * acc[i]
     sin_h, _ = advance(sin0, cos0, k.omega, 0.5 * h)
     stage_forces(k, cs, cl, xs, v, k.amplitude * sin_h, 0.0, end.force)
-    accelerations(cl, end.force, k2, e.inv_mass, k.gravity)
     sin1, cos1 = advance(sin0, cos0, k.omega, h)
     off1, vw1, _ = walls(sin1, cos1, k.amplitude, k.omega)
+    # each stage's accelerations (cluster.accelerations) in the pass that uses them:
+    # a pass over the stepped grains costs more than its arithmetic
+    force = end.force
     for j in range(m):
         i = cl.stepped[j]
+        k2[i] = grain_acceleration(force, i, e.inv_mass, k.gravity)
         xs[i] = x[i] + h * v[i] + 0.5 * h * h * k2[i]
-    stage_forces(k, cs, cl, xs, v, off1, vw1, end.force)
-    accelerations(cl, end.force, k3, e.inv_mass, k.gravity)
+    stage_forces(k, cs, cl, xs, v, off1, vw1, force)
     for j in range(m):
         i = cl.stepped[j]
+        k3[i] = grain_acceleration(force, i, e.inv_mass, k.gravity)
         st.x1[i] = x[i] + h * v[i] + h * h / 6.0 * (acc[i] + 2.0 * k2[i])
         st.v1[i] = v[i] + h / 6.0 * (acc[i] + 4.0 * k2[i] + k3[i])
     return sin1, cos1
