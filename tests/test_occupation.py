@@ -201,6 +201,22 @@ def test_the_occupation_interval_covers_the_true_occupation_in_most_draws():
     assert np.median(widths) < 1.5 * 2 * 1.96 * sd
 
 
+def test_the_bootstrap_draws_every_part_of_a_run_alike():
+    """A level seen only in the last tenth of one run (3 for 18,000 periods, then 4 and
+    3 alternating every 200): its bootstrap replicates centre on its estimate and the
+    interval holds the estimate. A moving block that must fit inside the run (the
+    bootstrap before the circular one) draws the run's end far less often than its
+    middle: its replicates averaged 0.019 for an estimate of 0.05 (interval [0, 0.079];
+    circular: 0.049, [0, 0.136])."""
+    rng = np.random.default_rng(12)
+    truth = np.r_[np.full(18_000, 3), np.tile(np.r_[np.full(200, 4), np.full(200, 3)], 5)]
+    stats = occ.point_statistics([run_states(*records(rng, truth))], 5, draws=2000, seed=3)
+    estimate = stats.occupation[4]
+    assert estimate == pytest.approx(0.05, abs=0.002)
+    assert stats.occupation_low[4] <= estimate <= stats.occupation_high[4]
+    assert stats.occupation_draws[:, 4].mean() == pytest.approx(estimate, rel=0.05)
+
+
 def test_no_switch_gives_the_lifetime_lower_bound():
     rng = np.random.default_rng(8)
     runs = [run_states(*records(rng, np.full(9800, 3))) for _ in range(3)]

@@ -56,11 +56,16 @@ levels 0..N, 0 the disordered state):
 * occupation: the fraction of the analysed time in the level (unresolved
   time is its own share, so the shares sum to 1), with a 95 % percentile
   interval from a block bootstrap over runs and time: runs drawn with
-  replacement, and within each a moving-block resample of its blocks with
-  bootstrap blocks of ``max(1000 periods, 2 x the mean time between
+  replacement, and within each a circular-block resample of its blocks
+  with bootstrap blocks of ``max(1000 periods, 2 x the mean time between
   switches)``, so that a bootstrap block holds several dwells (Kuensch 1989:
   the block must outlast the correlation); without a switch, a block is
-  the whole run and only the runs are resampled;
+  the whole run and only the runs are resampled. Circular (Politis and
+  Romano 1992: a block may wrap from the run's end to its start) because a
+  moving block that must fit inside the run covers the run's first and last
+  block-length far less often than its middle: a level seen only near a
+  run's end came out low in every replicate, and its interval could
+  exclude the estimate itself (tests/test_occupation.py);
 * mean residence time: the exponential maximum-likelihood estimate with
   censoring, tau = (time in the level) / (exits seen); the first span's
   truncated start is harmless by the exponential's lack of memory, a span
@@ -470,7 +475,9 @@ def _one_hot_cumsum(level: np.ndarray, n_levels: int) -> np.ndarray:
 
 def _bootstrap(runs_levels: list[np.ndarray], n_levels: int, block_blocks: int, draws: int,
                rng: np.random.Generator) -> np.ndarray:
-    """(draw, level + unresolved) occupation replicates: runs with replacement, moving blocks within each."""
+    """(draw, level + unresolved) occupation replicates: runs with replacement, circular
+    blocks within each (module docstring): a block from start s takes blocks s..s+length-1
+    modulo the run, so that every block of the run is drawn equally often."""
     cums = [_one_hot_cumsum(lv, n_levels) for lv in runs_levels]
     k = len(runs_levels)
     totals = np.zeros((draws, n_levels + 1))
@@ -482,8 +489,11 @@ def _bootstrap(runs_levels: list[np.ndarray], n_levels: int, block_blocks: int, 
         picks = (chosen == r).sum(axis=1)                    # how often run r is drawn, per draw
         for times in np.unique(picks[picks > 0]):
             rows = np.flatnonzero(picks == times)
-            starts = rng.integers(0, blocks - length + 1, size=(rows.size, times * pieces))
-            totals[rows] += (cum[starts + length] - cum[starts]).sum(axis=1)
+            starts = rng.integers(0, blocks, size=(rows.size, times * pieces))
+            ends = starts + length
+            wrapped = np.maximum(ends - blocks, 0)             # blocks taken again from the start
+            sums = cum[np.minimum(ends, blocks)] - cum[starts] + cum[wrapped]
+            totals[rows] += sums.sum(axis=1)
     return totals / totals.sum(axis=1, keepdims=True)
 
 
