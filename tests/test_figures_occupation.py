@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from matplotlib.text import Text
 
 from granpipe import report
 from granpipe.figures import fig10_occupation, fig11_residence, save
@@ -40,6 +41,34 @@ def test_fig10_stacks_the_occupation_of_each_level(occ, tmp_path):
     np.testing.assert_allclose(crosses.get_ydata(), y)
     save(fig, tmp_path / "fig10.pdf", tmp_path / "fig10.png")
     assert (tmp_path / "fig10.png").stat().st_size > 0 and (tmp_path / "fig10.pdf").stat().st_size > 0
+
+
+def _overlap(a, b) -> bool:
+    return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
+
+
+@pytest.mark.parametrize("module", [fig10_occupation, fig11_residence], ids=["fig10", "fig11"])
+@pytest.mark.parametrize("ns", [(3,), (3, 5), (2, 3, 4, 5)], ids=["1 panel", "2 panels", "4 panels"])
+def test_title_and_legend_lie_inside_the_figure_clear_of_the_panels(module, ns):
+    """Drawn as saved without the workflow's `savefig.bbox: tight` (which grows the picture
+    around whatever sticks out and leaves the panel a strip in the middle): at one and two
+    panels (config/smoke.yaml has one N) the title and the five-column legend were wider
+    than the figure; a legend in one tall column squeezed the panel until its y label
+    reached into the title."""
+    occ = synthetic_occupation(ns=ns, gammas=(17.0, 21.0), runs=2, periods=2000)
+    fig = module.plot(occ)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    inside = fig.bbox.padded(1.0)        # a pixel of rounding
+    (title,) = [child for child in fig.get_children()
+                if isinstance(child, Text) and child.get_text() == fig.get_suptitle() != ""]
+    (legend,) = fig.legends
+    boxes = {"title": title.get_window_extent(renderer), "legend": legend.get_window_extent(renderer)}
+    for name, box in boxes.items():
+        assert inside.x0 <= box.x0 and box.x1 <= inside.x1 and inside.y0 <= box.y0 and box.y1 <= inside.y1, name
+        for ax in fig.axes:
+            assert not _overlap(box, ax.get_tightbbox(renderer)), (name, ax.get_title())
+    assert not _overlap(boxes["title"], boxes["legend"])
 
 
 def test_paper_marks_sit_in_the_middle_of_their_level():

@@ -57,6 +57,32 @@ def new_figure(width_in: float, height_in: float, **subplots) -> tuple[Figure, o
     return fig, axes
 
 
+def _fits_width(fig: Figure, artist, renderer) -> bool:
+    """Whether an artist is narrower than the figure, less a margin of 2 % a side."""
+    return artist.get_window_extent(renderer).width <= 0.96 * fig.bbox.width
+
+
+def legend_below(fig: Figure, handles, max_ncols: int = 5, fontsize: float = 6.5):
+    """A figure legend under the panels, in as many columns (at most ``max_ncols``)
+    as fit the figure's width: one panel's figure is narrower than five entries
+    side by side (a cut legend, tests/test_figures_occupation.py)."""
+    renderer = fig.canvas.get_renderer()
+    for ncols in range(min(len(handles), max_ncols), 0, -1):
+        legend = fig.legend(handles=handles, loc="outside lower center", ncols=ncols, fontsize=fontsize)
+        if ncols == 1 or _fits_width(fig, legend, renderer):
+            return legend
+        legend.remove()
+
+
+def title_to_width(fig: Figure, subject: str, setting: str):
+    """``fig.suptitle`` of "subject, setting" on one line if it fits the figure's
+    width, else with the setting (the parameters held fixed) on a second line."""
+    title = fig.suptitle(f"{subject}, {setting}")
+    if not _fits_width(fig, title, fig.canvas.get_renderer()):
+        title = fig.suptitle(f"{subject},\n{setting}")
+    return title
+
+
 def save(fig: Figure, pdf: str | Path, png: str | Path) -> None:
     """Both files of a figure, each written atomically (granpipe.tempfiles.atomic)."""
     for path, kind in ((pdf, "pdf"), (png, "png")):

@@ -18,10 +18,13 @@ import numpy as np
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from granpipe.figures import new_figure, roman
+from granpipe.figures import legend_below, new_figure, roman, title_to_width
 from granpipe.wording import plural
 
 BAND = {"color": "k", "alpha": 0.3, "lw": 0}
+MIN_WIDTH_IN = 4.8
+"""Width of a figure of one panel [in]: its title on two lines and its legend in
+two columns fit it (2.7 in, a panel's width, fit neither)."""
 
 
 def level_colours(n_levels: int) -> list:
@@ -77,7 +80,7 @@ def plot(occ):
     """``occ``: granpipe.analysis.occupation.occupation_dataset over Gamma and N at one (phi, f)."""
     phi, f = (float(occ[dim].values[0]) for dim in ("phi", "f"))
     sizes = [int(n) for n in occ["N"].values]
-    fig, axes = new_figure(2.7 * len(sizes), 3.4, ncols=len(sizes), squeeze=False, sharey=True)
+    fig, axes = new_figure(max(2.7 * len(sizes), MIN_WIDTH_IN), 3.4, ncols=len(sizes), squeeze=False, sharey=True)
     n_levels = occ.sizes["level"]
     colours = level_colours(n_levels)
     for ax, n_grains in zip(axes[0], sizes):
@@ -90,12 +93,12 @@ def plot(occ):
         ax.set_xlabel(r"$\Gamma = A(2\pi f)^2/g$")
         right = ax.secondary_yaxis("right", functions=(lambda y, n=n_grains: y * n, lambda y, n=n_grains: y / n))
         right.set_ticks(range(n_grains + 1))
-    axes[0, 0].set_ylabel("fraction of the time in each level")
+    axes[0, 0].set_ylabel("fraction of the time\nin each level")
     handles = [Patch(color=colours[n], label=f"n = {roman(n)}" + (" (disordered)" if n == 0 else ""))
                for n in range(n_levels)]
     handles += [Patch(**BAND, label="95 % interval (block bootstrap)"),
                 Line2D([], [], ls="", marker="o", color="k", ms=2.5, label="mean level (right axis: n)"),
                 Line2D([], [], ls="", marker="x", color="tab:red", label="paper's protocol: one start, period 1000")]
-    fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), 5), fontsize=6.5)
-    fig.suptitle(f"Long-run occupation of each resonance level, $\\phi$ = {phi:g}, f = {f:g} Hz")
+    legend_below(fig, handles)
+    title_to_width(fig, "Long-run occupation of each resonance level", f"$\\phi$ = {phi:g}, f = {f:g} Hz")
     return fig

@@ -16,8 +16,8 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.lines import Line2D
 
-from granpipe.figures import new_figure, roman
-from granpipe.figures.fig10_occupation import level_colours
+from granpipe.figures import legend_below, new_figure, roman, title_to_width
+from granpipe.figures.fig10_occupation import MIN_WIDTH_IN, level_colours
 
 CONTINUATION_DWELL_PERIODS = 300
 """The continuation step of the coexistence study, drawn unless the dataset says otherwise
@@ -44,7 +44,7 @@ def plot(occ, continuation_dwell_periods: float | None = None):
                                                               CONTINUATION_DWELL_PERIODS))
     phi, f = (float(occ[dim].values[0]) for dim in ("phi", "f"))
     sizes = [int(n) for n in occ["N"].values]
-    fig, axes = new_figure(2.7 * len(sizes), 3.4, ncols=len(sizes), squeeze=False, sharey=True)
+    fig, axes = new_figure(max(2.7 * len(sizes), MIN_WIDTH_IN), 3.4, ncols=len(sizes), squeeze=False, sharey=True)
     colours = level_colours(occ.sizes["level"])
     for ax, n_grains in zip(axes[0], sizes):
         at = {"phi": phi, "N": n_grains, "f": f}
@@ -70,6 +70,6 @@ def plot(occ, continuation_dwell_periods: float | None = None):
                        label="never left: 95 % lower bound"),
                 Line2D([], [], color="k", lw=0.8, label="one run"),
                 Line2D([], [], color="k", lw=0.8, ls="--", label=f"continuation step ({dwell:g} periods)")]
-    fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), 5), fontsize=6.5)
-    fig.suptitle(f"Mean residence time in each level (95 % intervals), $\\phi$ = {phi:g}, f = {f:g} Hz")
+    legend_below(fig, handles)
+    title_to_width(fig, "Mean residence time in each level (95 % intervals)", f"$\\phi$ = {phi:g}, f = {f:g} Hz")
     return fig
