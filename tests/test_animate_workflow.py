@@ -13,9 +13,8 @@ from granpipe.analysis.summary import scene_of
 from granpipe.scene import Scene
 from granpipe.simulate import simulate
 from granpipe.starts import replica_scene
-from granpipe.workflow import ConfigError, Plan
+from granpipe.workflow import FIGURES, ConfigError, Plan
 from granpipe.workflow.animations import check_animations, clip_names, state_clips, targets
-from granpipe.workflow.plan import FIGURES
 from test_analysis_states import LATE_SWITCH, LOCKED2, LOCKED3, summary_of
 from test_analysis_synthetic import synthetic_scene
 from test_workflow import TINY, Workflow

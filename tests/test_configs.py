@@ -19,6 +19,7 @@ import yaml
 
 from granpipe import physics
 from granpipe.scene import Scene
+from granpipe.workflow import FIGURES
 from test_bad_input import _dry_run, _workflow_copy, _workflow_fixture_guard
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -86,7 +87,8 @@ def test_deep_plans_cleanly(tmp_path):
     assert proc.returncode == 0, out[-3000:]
     assert len(planned_batches(out, DEEP_SCAN)) == 61
     jobs = job_counts(out)
-    assert jobs["aggregate_occupation"] == 1 and jobs["fig10_occupation"] == 1 and jobs["fig11_residence"] == 1
+    assert jobs["aggregate_occupation"] == 1 and jobs["figure"] == len(FIGURES)
+    assert "figure=fig10_occupation" in out and "figure=fig11_residence" in out
     assert "results/sweeps/occupation.nc" in out
 
 
@@ -151,4 +153,5 @@ def test_steel_plans_cleanly(tmp_path):
     assert {n: len(planned_batches(out, f"f50_N{n}_phi0.5_p20000t0")) for n in (2, 3, 4, 5)} == \
         {2: 3, 3: 3, 4: 3, 5: 3}
     jobs = job_counts(out)
-    assert jobs["aggregate_occupation"] == 1 and jobs["fig10_occupation"] == 1 and jobs["fig11_residence"] == 1
+    assert jobs["aggregate_occupation"] == 1 and jobs["figure"] == len(FIGURES)
+    assert "figure=fig10_occupation" in out and "figure=fig11_residence" in out

@@ -357,7 +357,7 @@ def test_workflow_rebuilds_a_run_whose_data_is_damaged(tmp_path):
     os.utime(run, ns=(made.st_atime_ns, made.st_mtime_ns))  # silent damage: the file's time unchanged
     planned = work.snakemake("--dry-run", target)
     assert "Nothing to be done" in planned.stdout + planned.stderr   # its header is sound
-    failed = work.snakemake(target, "--forcerun", "fig4_collisions", check=False)   # --forcerun takes a list
+    failed = work.snakemake(target, "--forcerun", target, check=False)   # --forcerun takes a list
     assert failed.returncode != 0
     log = (work.root / "results" / "logs" / "figures" / "fig4_collisions.log").read_text()
     assert f"{runs}: not a readable netCDF" in log and f"removed {runs}" in log, log

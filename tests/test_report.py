@@ -3,6 +3,7 @@ the page that shows a clip, and the include that puts the numbers in a caption."
 
 import base64
 import re
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -59,28 +60,36 @@ def test_phase_diagram_caption_counts_points_modes_and_coexistence(states):  # n
     assert "phi = 0.5: 4 points; n found: I, II, III; two or more states at 3 points" in text
 
 
-def test_every_figure_has_numbers_and_its_caption_includes_them():
+def test_every_figure_has_numbers_a_caption_text_a_script_and_a_module():
+    """What goes by a figure's name (granpipe.workflow.figures)."""
     assert set(report.FIGURE_NUMBERS) == set(FIGURES)
     for figure in FIGURES:
-        caption = (REPO / "workflow" / "report" / f"{figure}.rst").read_text()
-        assert ".. include:: {{ snakemake.input.caption }}" in caption, figure
+        for path in (f"workflow/report/{figure}.rst", f"workflow/scripts/{figure}.py",
+                     f"src/granpipe/figures/{figure}.py"):
+            assert (REPO / path).is_file(), path
+    caption = (REPO / "workflow" / "report" / "figure.rst").read_text()
+    assert ".. include:: workflow/report/{{ snakemake.wildcards.figure }}.rst" in caption
+    assert ".. include:: {{ snakemake.input.caption }}" in caption
 
 
-def test_an_included_fragment_lands_in_the_rendered_caption(tmp_path, monkeypatch):
-    """What Snakemake does with a caption (snakemake.report): Jinja2, then
-    docutils from the project folder, where the include finds the fragment."""
+def test_a_figure_s_text_and_numbers_land_in_the_rendered_caption(tmp_path, monkeypatch):
+    """What Snakemake does with the figures' one caption (snakemake.report): Jinja2, then
+    docutils from the project folder, where the includes find the figure's text and fragment."""
     from docutils.core import publish_parts
 
+    shutil.copytree(REPO / "workflow" / "report", tmp_path / "workflow" / "report")
     monkeypatch.chdir(tmp_path)
     report.write_text("results/captions/fig3_phase.rst", report.fig3_numbers(fit_dataset()))
 
     class Snakemake:
         input = {"caption": "results/captions/fig3_phase.rst"}
+        wildcards = {"figure": "fig3_phase"}
 
-    caption = (REPO / "workflow" / "report" / "fig3_phase.rst").read_text()
+    caption = (REPO / "workflow" / "report" / "figure.rst").read_text()
     rendered = Environment(trim_blocks=True, lstrip_blocks=True).from_string(caption).render(snakemake=Snakemake)
     body = publish_parts(rendered, writer="html")["body"]
     assert "(0.912 +- 0.0031)" in body and "System Message" not in body
+    assert "Fig. 3" in body and "Fig. 2" not in body
 
 
 def test_a_clip_page_embeds_its_gif_byte_for_byte(tmp_path):

@@ -197,6 +197,11 @@ def batch(scan: str, gamma: int) -> str:
     return f"scan={scan}, bin=b{gamma:03d}"
 
 
+def figure_job(figure: str) -> tuple[str, str]:
+    """(rule, wildcards) of a figure's job: one rule draws them all."""
+    return ("figure", f"figure={figure}")
+
+
 def test_lint_is_clean():
     proc = subprocess.run([sys.executable, "-m", "snakemake", "--lint"], cwd=REPO,
                           capture_output=True, text=True)
@@ -253,7 +258,7 @@ def test_changing_one_gamma_reruns_its_point_and_dependants(done):
         ("aggregate", "study=fig3_phase"): 1,
         ("fit_phase", ""): 1,
         ("caption", "figure=fig3_phase"): 1,
-        ("fig3_phase", ""): 1,
+        figure_job("fig3_phase"): 1,
     })
 
 
@@ -261,7 +266,7 @@ def test_adding_one_n_reruns_only_its_points(done):
     done.write_config(with_change(TINY, lambda c: c["studies"]["fig7_phase_diagram_N"]["grid"].update(N=[1, 2, 3])))
     new = [f"f{f}_N3_phi0.5" for f in (25, 50)]
     expected = Counter({("simulate", batch(scan, g)): 1 for scan in new for g in (20, 24)})
-    expected.update({("aggregate_states", "study=fig7_phase_diagram_N"): 1, ("fig7_phase_diagram_N", ""): 1,
+    expected.update({("aggregate_states", "study=fig7_phase_diagram_N"): 1, figure_job("fig7_phase_diagram_N"): 1,
                      ("caption", "figure=fig7_phase_diagram_N"): 1})
     assert done.planned() == expected
 
@@ -269,11 +274,11 @@ def test_adding_one_n_reruns_only_its_points(done):
 def test_more_replicas_rerun_the_study_s_batches_and_states_only(done):
     done.write_config(with_change(TINY, lambda c: c["studies"]["fig6_phase_diagram_phi"].update(replicas=3)))
     expected = Counter({("simulate", batch(f"f50_N5_phi{phi}", 20)): 1 for phi in (0.4, 0.5)})
-    expected.update({("aggregate_states", "study=fig6_phase_diagram_phi"): 1, ("fig6_phase_diagram_phi", ""): 1})
+    expected.update({("aggregate_states", "study=fig6_phase_diagram_phi"): 1, figure_job("fig6_phase_diagram_phi"): 1})
     # the shared point (Gamma 20, phi 0.5) now holds 3 replicas: the studies reading its batch follow
-    expected.update({("aggregate", "study=fig3_phase"): 1, ("fit_phase", ""): 1, ("fig3_phase", ""): 1,
-                     ("aggregate", "study=fig5_energy"): 1, ("fig5_energy", ""): 1,
-                     ("fig2_positions", ""): 1, ("fig4_collisions", ""): 1})
+    expected.update({("aggregate", "study=fig3_phase"): 1, ("fit_phase", ""): 1, figure_job("fig3_phase"): 1,
+                     ("aggregate", "study=fig5_energy"): 1, figure_job("fig5_energy"): 1,
+                     figure_job("fig2_positions"): 1, figure_job("fig4_collisions"): 1})
     # and each of those figures' caption numbers (workflow/rules/report.smk)
     expected.update({("caption", f"figure={figure}"): 1 for figure in (
         "fig2_positions", "fig3_phase", "fig4_collisions", "fig5_energy", "fig6_phase_diagram_phi")})
@@ -285,12 +290,13 @@ def test_a_longer_continuation_step_reruns_the_sweeps_only(done):
         periods_per_step=5)))
     expected = Counter({("continuation", f"study=coexistence, scan=f50_N2_phi0.5, direction={d}"): 1
                         for d in ("up", "down")})
-    expected.update({("aggregate_states", "study=coexistence"): 1, ("fig5_energy", ""): 1,
-                     ("fig9_hysteresis", ""): 1, ("caption", "figure=fig5_energy"): 1,
+    expected.update({("aggregate_states", "study=coexistence"): 1, figure_job("fig5_energy"): 1,
+                     figure_job("fig9_hysteresis"): 1, ("caption", "figure=fig5_energy"): 1,
                      ("caption", "figure=fig9_hysteresis"): 1})
     # the step is occupation.nc's continuation_dwell_periods, Fig. 11's dashed line: not its runs
-    expected.update({("aggregate_occupation", ""): 1, ("fig10_occupation", ""): 1, ("fig11_residence", ""): 1,
-                     ("caption", "figure=fig10_occupation"): 1, ("caption", "figure=fig11_residence"): 1})
+    expected.update({("aggregate_occupation", ""): 1, figure_job("fig10_occupation"): 1,
+                     figure_job("fig11_residence"): 1, ("caption", "figure=fig10_occupation"): 1,
+                     ("caption", "figure=fig11_residence"): 1})
     assert done.planned() == expected
 
 
@@ -306,7 +312,7 @@ def test_the_occupation_study_is_batches_of_its_own_aggregate_and_two_figures(do
     done.write_config(with_change(TINY, lambda c: c["studies"]["occupation"].update(replicas=3)))
     assert done.planned() == Counter({
         ("simulate", batch(OCCUPATION_SCAN, 20)): 1, ("aggregate_occupation", ""): 1,
-        **{(figure, ""): 1 for figure in OCCUPATION_CAPTIONS},   # a figure includes its caption's numbers
+        **{figure_job(figure): 1 for figure in OCCUPATION_CAPTIONS},   # a figure includes its caption's numbers
         **{("caption", f"figure={figure}"): 1 for figure in OCCUPATION_CAPTIONS}})
 
 
@@ -315,7 +321,7 @@ def test_the_smoke_config_plans_the_occupation_study(tmp_path):
     work = Workflow.create(tmp_path, merged_config("config.yaml", "smoke.yaml"))
     planned = work.planned()
     assert planned[("simulate", "scan=f50_N3_phi0.5_p600t0, bin=b001")] == 1
-    for job in (("aggregate_occupation", ""), ("fig10_occupation", ""), ("fig11_residence", ""),
+    for job in (("aggregate_occupation", ""), figure_job("fig10_occupation"), figure_job("fig11_residence"),
                 ("caption", "figure=fig10_occupation"), ("caption", "figure=fig11_residence")):
         assert planned[job] == 1, job
 
@@ -323,7 +329,7 @@ def test_the_smoke_config_plans_the_occupation_study(tmp_path):
 def test_occupation_block_settings_rerun_only_the_occupation_analysis(done):
     done.write_config(with_change(TINY, lambda c: c["occupation"].update(block_periods=3)))
     assert set(done.planned()) == {("aggregate_occupation", ""),
-                                   *((figure, "") for figure in OCCUPATION_CAPTIONS),
+                                   *(figure_job(figure) for figure in OCCUPATION_CAPTIONS),
                                    *(("caption", f"figure={figure}") for figure in OCCUPATION_CAPTIONS)}
 
 
@@ -338,10 +344,19 @@ def test_occupation_runs_too_short_for_a_block_are_one_clean_error(tiny):
 def test_restyling_a_figure_reruns_only_that_figure(done):
     module = done.root / "src" / "granpipe" / "figures" / "fig5_energy.py"
     module.write_text(module.read_text() + "\nMARKER_SIZE = 3\n")
-    assert done.planned() == Counter({("fig5_energy", ""): 1})
+    assert done.planned() == Counter({figure_job("fig5_energy"): 1})
     done.snakemake("--touch")
     done.write_config(with_change(TINY, lambda c: c["figures"]["fig4_collisions"].update(closeup_periods=0.02)))
-    assert done.planned() == Counter({("fig4_collisions", ""): 1})
+    assert done.planned() == Counter({figure_job("fig4_collisions"): 1})
+
+
+def test_editing_one_figure_s_script_reruns_only_that_figure(done):
+    """One rule draws every figure, each job with the script of its own figure
+    (``script:`` takes the wildcard): Snakemake compares a job's outputs with
+    that script's time, so an edit reruns its figure and no other."""
+    script = done.root / "workflow" / "scripts" / "fig9_hysteresis.py"
+    script.write_text(script.read_text() + "\n# an edit\n")
+    assert done.planned() == Counter({figure_job("fig9_hysteresis"): 1})
 
 
 def test_editing_a_kernel_reruns_every_simulation(done):

@@ -18,7 +18,7 @@ import yaml
 
 from config_files import merged_config
 from granpipe import tempfiles
-from granpipe.workflow import ConfigError, Plan, Point, validate_schema
+from granpipe.workflow import FIGURES, ConfigError, Plan, Point, validate_schema
 from granpipe.workflow.config import axis_values, range_count
 from granpipe.workflow.integrity import damage, damaged_files
 from granpipe.workflow.plan import DIRECTIONS, bin_id, grid_points, merge_observables, point_scene, scan_id
@@ -170,6 +170,31 @@ def test_plan_of_the_smoke_config_batches_and_names_files():
     assert [step["Gamma"] for step in steps] == [24, 20, 16]
     assert steps[0]["seeds"] == [] and len(steps[1]["seeds"]) == 3
     assert steps[1]["seeds"][0]["summary"] == "results/summaries/f50_N5_phi0.5/b002.nc::G24_r0"
+
+
+def test_each_figure_reads_what_the_figure_table_names():
+    """granpipe.workflow.figures: datasets by name, Figs. 2 and 4 the runs of their own study,
+    captions their datasets or their study's summaries (the batch files as inputs, the runs as params)."""
+    plan = Plan.from_config(merged_config("config.yaml", "smoke.yaml"))
+    fig2_batches = ["results/runs/f50_N5_phi0.5/b001.nc", "results/runs/f50_N5_phi0.5/b002.nc"]
+    assert plan.figure_inputs("fig2_positions") == {
+        "runs": fig2_batches, "summaries": [b.replace("/runs/", "/summaries/") for b in fig2_batches]}
+    assert plan.figure_runs("fig2_positions", "runs") == [
+        f"results/runs/f50_N5_phi0.5/{b}.nc::G{g}_r0" for b, g in (("b001", 15), ("b002", 20))]
+    assert plan.figure_runs("fig4_collisions", "summaries") == [] == plan.figure_runs("fig3_phase", "runs")
+    assert plan.figure_inputs("fig3_phase") == {"sweep": "results/sweeps/fig3_phase.nc",
+                                                "fit": "results/sweeps/fig3_phase_fit.nc"}
+    assert plan.caption_inputs("fig4_collisions") == ["results/summaries/f50_N5_phi0.5/b002.nc"]
+    assert plan.caption_datasets("fig4_collisions") == ["results/summaries/f50_N5_phi0.5/b002.nc::G20_r0"]
+    assert plan.caption_inputs("fig9_hysteresis") == plan.caption_datasets("fig9_hysteresis") == [
+        "results/sweeps/coexistence_states.nc", "results/sweeps/occupation.nc"]
+    assert [t for t in plan.targets() if t.startswith("results/figures/")] == [
+        f"results/figures/{figure}.{ext}" for figure in FIGURES for ext in ("pdf", "png")]
+
+
+def test_the_schema_s_figure_options_are_the_figure_table_s():
+    schema = yaml.safe_load(SCHEMA.read_text())["properties"]["figures"]
+    assert schema["required"] == list(FIGURES) and set(schema["properties"]) == set(FIGURES)
 
 
 def test_the_full_config_plan_is_what_the_readme_says():

@@ -28,16 +28,7 @@ groups:
   - aggregate_occupation=finish
   - fit_phase=finish
   - caption=finish
-  - fig2_positions=finish
-  - fig3_phase=finish
-  - fig4_collisions=finish
-  - fig5_energy=finish
-  - fig6_phase_diagram_phi=finish
-  - fig7_phase_diagram_N=finish
-  - fig8_accuracy_cost=finish
-  - fig9_hysteresis=finish
-  - fig10_occupation=finish
-  - fig11_residence=finish
+  - figure=finish
   - animate_state=finish
   - animate_switch=finish
 group-components:

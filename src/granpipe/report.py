@@ -1,11 +1,13 @@
 """The numbers of the Snakemake report's captions, from the results on disk.
 
-Each figure's caption (workflow/report/<figure>.rst) is static text that
-includes a fragment made by the ``caption`` rule, results/captions/<figure>.rst,
-with docutils' ``include`` directive (Snakemake renders a caption with Jinja2
-and then as reStructuredText, from the project folder). The fragment states
-the figure's numbers, computed here from the datasets the figure is drawn
-from, so that a caption never quotes a number the results do not hold.
+Each figure's caption in the report (workflow/report/figure.rst, the one
+caption of the one figure rule) includes the figure's static text,
+workflow/report/<figure>.rst, and a fragment made by the ``caption`` rule,
+results/captions/<figure>.rst, with docutils' ``include`` directive
+(Snakemake renders a caption with Jinja2 and then as reStructuredText, from
+the project folder). The fragment states the figure's numbers, computed here
+from the datasets that granpipe.workflow.figures names for its caption, so
+that a caption never quotes a number the results do not hold.
 
 ================  =====================================================  =========================
 figure            numbers                                                read from
@@ -51,6 +53,7 @@ from granpipe.analysis.phase import WALLS
 from granpipe.analysis.sweep import final_state_view
 from granpipe.tempfiles import atomic
 from granpipe.wording import plural
+from granpipe.workflow.figures import FIGURES
 
 ROMAN = ("0", "I", "II", "III", "IV", "V", "VI", "VII", "VIII", "IX", "X")
 
@@ -434,19 +437,18 @@ def switch_clip_numbers(choice: Mapping, comparison: Mapping, window: Sequence[f
             f"{window[1]:g}. The run was simulated again with a trajectory window: {replay}.\n")
 
 
+def fig6_numbers(states: xr.Dataset) -> str:
+    return phase_diagram_numbers(states, "phi")
+
+
+def fig7_numbers(states: xr.Dataset) -> str:
+    return phase_diagram_numbers(states, "f")
+
+
 FIGURE_NUMBERS: dict[str, Callable[..., str]] = {
-    "fig2_positions": fig2_numbers,
-    "fig3_phase": fig3_numbers,
-    "fig4_collisions": fig4_numbers,
-    "fig5_energy": fig5_numbers,
-    "fig6_phase_diagram_phi": lambda states: phase_diagram_numbers(states, "phi"),
-    "fig7_phase_diagram_N": lambda states: phase_diagram_numbers(states, "f"),
-    "fig8_accuracy_cost": fig8_numbers,
-    "fig9_hysteresis": fig9_numbers,
-    "fig10_occupation": fig10_numbers,
-    "fig11_residence": fig11_numbers,
-}
-"""figure -> its numbers, a function of the datasets the caption rule passes in order."""
+    figure: globals()[figure.split("_", 1)[0] + "_numbers"] for figure in FIGURES}
+"""Each figure of granpipe.workflow.figures (``figN_<topic>``) -> its numbers, ``figN_numbers``: a
+function of the datasets that the table names for its caption, in that order."""
 
 
 def clip_page(gif: str | Path, title: str, text: str) -> str:

@@ -11,6 +11,7 @@ from granpipe.tempfiles import remove_stale_temporaries
 from granpipe.workflow.canonical import canonicalise
 from granpipe.workflow import (
     DIRECTIONS,
+    FIGURES,
     OCCUPATION_STUDY,
     STATES_STUDIES,
     SWEEP_STUDIES,
@@ -40,6 +41,7 @@ except ConfigError as err:
     sys.exit(f"Error in the workflow config: {err}")
 
 SOURCES = stage_hashes()
+FIGURE_SOURCES = {figure: figure_hash(figure) for figure in FIGURES}
 
 
 def rule_resources(name):
@@ -93,6 +95,15 @@ def study_batches(stage, study):
 
 def study_files(stage, study):
     return PLAN.study_files(stage, study)
+
+
+def figure_inputs(wildcards):
+    """A figure job's named inputs (granpipe.workflow.figures), damaged ones
+    rebuilt first (rebuild_damaged)."""
+    inputs = PLAN.figure_inputs(wildcards.figure)
+    for paths in inputs.values():
+        rebuild_damaged(paths)
+    return inputs
 
 
 _CHECKED = set()

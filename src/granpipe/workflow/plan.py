@@ -52,6 +52,7 @@ from typing import Any, Mapping, NamedTuple, Sequence
 from granpipe.scene import Scene, SceneError
 from granpipe.workflow.config import (ConfigError, as_counts, axis_values, check_analysis_windows,
                                       check_step_windows, key, points_per_study_limit)
+from granpipe.workflow.figures import FIGURES
 
 SWEEP_STUDIES = ("fig3_phase", "fig5_energy")
 """Studies aggregated into a sweep of the paper's protocol (results/sweeps/<study>.nc)."""
@@ -59,9 +60,6 @@ STATES_STUDIES = ("coexistence", "fig6_phase_diagram_phi", "fig7_phase_diagram_N
 """Studies whose states are tabulated (results/sweeps/<study>_states.nc)."""
 OCCUPATION_STUDY = "occupation"
 """The study of long runs read as levels (results/sweeps/occupation.nc, Figs. 10-11)."""
-FIGURES = ("fig2_positions", "fig3_phase", "fig4_collisions", "fig5_energy",
-           "fig6_phase_diagram_phi", "fig7_phase_diagram_N", "fig8_accuracy_cost", "fig9_hysteresis",
-           "fig10_occupation", "fig11_residence")
 STAGES = ("runs", "summaries")
 """The per-batch stages: one file per batch, its runs along ``run``."""
 REFERENCE_SEPARATOR = "::"
@@ -322,6 +320,26 @@ class Plan:
         """Every replica of a study's points: as many as the study asks for."""
         return [self.run_file(stage, p, r) for p in self.study_points[study]
                 for r in range(self.study_replicas(study))]
+
+    def figure_inputs(self, figure: str) -> dict[str, str | list[str]]:
+        """A figure job's named inputs (granpipe.workflow.figures): its datasets, and
+        the batch files of each stage of its study that it reads run by run."""
+        table = FIGURES[figure]
+        return {**table.datasets, **{stage: self.study_batches(stage, figure) for stage in table.run_stages}}
+
+    def figure_runs(self, figure: str, stage: str) -> list[str]:
+        """The runs of a stage (``file::name``) that a figure reads one by one; none for most."""
+        return self.study_files(stage, figure) if stage in FIGURES[figure].run_stages else []
+
+    def caption_inputs(self, figure: str) -> list[str]:
+        """The files a caption job reads: its datasets, or the batch files holding its runs."""
+        return [path for entry in FIGURES[figure].caption
+                for path in (self.study_batches(entry, figure) if entry in STAGES else [entry])]
+
+    def caption_datasets(self, figure: str) -> list[str]:
+        """What a caption's numbers take (granpipe.report), in order: datasets, runs as ``file::name``."""
+        return [path for entry in FIGURES[figure].caption
+                for path in (self.study_files(entry, figure) if entry in STAGES else [entry])]
 
     def study_replicas(self, study: str) -> int:
         return self.study_replica_counts[study]
