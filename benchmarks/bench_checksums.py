@@ -26,14 +26,14 @@ from granpipe.simulate import simulate
 def write_earlier(ds, path: Path) -> None:
     """The encoding before the checksums."""
     ds = ds.copy()
-    ds.attrs = {k: datasets._netcdf_attr(v) for k, v in ds.attrs.items()}
+    ds.attrs = {k: datasets.netcdf_attr(v) for k, v in ds.attrs.items()}
     ds.to_netcdf(path, engine="netcdf4", format="NETCDF4",
                  encoding={name: dict(COMPRESSION) for name in ds.data_vars})
 
 
 def write_fletcher_only(ds, path: Path) -> None:
     ds = ds.copy()
-    ds.attrs = {k: datasets._netcdf_attr(v) for k, v in ds.attrs.items()}
+    ds.attrs = {k: datasets.netcdf_attr(v) for k, v in ds.attrs.items()}
     encoding = {name: {**datasets.CHECKSUM, **(COMPRESSION if name in ds.data_vars else {})}
                 for name, var in ds.variables.items() if var.ndim}
     ds.to_netcdf(path, engine="netcdf4", format="NETCDF4", encoding=encoding)

@@ -48,6 +48,7 @@ import numpy as np
 import xarray as xr
 
 from granpipe import __version__
+from granpipe.datasets import netcdf_attr
 from granpipe.tempfiles import atomic
 
 RUN_DIM = "run"
@@ -73,13 +74,9 @@ def _jsonable(value):
     return value
 
 
-def _netcdf_attr(value):
-    """An attribute as netCDF would give it back (bools as 0/1, None as 'none')."""
-    if isinstance(value, bool):
-        return int(value)
-    if value is None:
-        return "none"
-    return _jsonable(value)
+def _attr_json(value):
+    """An attribute as netCDF would give it back (granpipe.datasets.netcdf_attr), as JSON."""
+    return _jsonable(netcdf_attr(value))
 
 
 def _plain_values(values: np.ndarray) -> np.ndarray:
@@ -199,7 +196,7 @@ def pack(runs: Mapping[str, xr.Dataset], index: Mapping[str, Mapping[str, object
         variables[_per_run(dim)] = xr.Variable(
             (RUN_DIM,), np.array([ds.sizes.get(dim, 0) for ds in members], dtype=np.int64),
             attrs={"units": "1", "long_name": f"rows of {dim} each run holds", "sample_dimension": dim})
-    meta = [json.dumps({"attrs": {k: _netcdf_attr(v) for k, v in ds.attrs.items()},
+    meta = [json.dumps({"attrs": {k: _attr_json(v) for k, v in ds.attrs.items()},
                         "variables": sorted(ds.data_vars), "coords": sorted(ds.coords), "derived": derived},
                        sort_keys=True, allow_nan=True) for ds, derived in compact]
     variables[META] = xr.Variable((RUN_DIM,), np.array(meta, dtype=str), attrs=RUN_ATTRS[META])
@@ -397,7 +394,7 @@ def select(batch: xr.Dataset, **where: float) -> str:
 # --- checkpoints: a job's finished runs while the job goes on -------------------
 
 def _dataset_arrays(ds: xr.Dataset, prefix: str) -> tuple[dict[str, np.ndarray], dict]:
-    arrays, meta = {}, {"attrs": {k: _netcdf_attr(v) for k, v in ds.attrs.items()}, "variables": {}}
+    arrays, meta = {}, {"attrs": {k: _attr_json(v) for k, v in ds.attrs.items()}, "variables": {}}
     for i, (name, var) in enumerate(ds.variables.items()):
         arrays[f"{prefix}{i}"] = _plain_values(np.asarray(var.values))
         meta["variables"][name] = {"array": f"{prefix}{i}", "dims": list(var.dims),

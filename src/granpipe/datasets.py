@@ -21,7 +21,8 @@ from granpipe import __version__
 from granpipe.tempfiles import atomic
 
 
-def _netcdf_attr(value):
+def netcdf_attr(value):
+    """An attribute as netCDF stores it and gives it back: bools as 0/1, None as 'none'."""
     if isinstance(value, bool):
         return int(value)
     if value is None:
@@ -85,7 +86,7 @@ def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     ds = ds.copy()
-    ds.attrs = {k: _netcdf_attr(v) for k, v in ds.attrs.items()}
+    ds.attrs = {k: netcdf_attr(v) for k, v in ds.attrs.items()}
     stamp = datetime.now(timezone.utc).isoformat(timespec="seconds")
     history = ds.attrs.get("history", "")
     ds.attrs["history"] = (history + "\n" if history else "") + f"{stamp} written by granpipe {__version__}"
