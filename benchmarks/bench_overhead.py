@@ -9,7 +9,9 @@ in the job's checkpoint folder, then the batch's two files written once.
 Overhead is everything the job spends outside the kernel (the kernel's own
 ``wall_clock_s`` per run): building the run's Dataset, the summary, the
 checkpoint and the batch files. Process start-up and compilation are left
-out: one short run first compiles (or loads) the kernels.
+out: one short run first compiles (or loads) the kernels, and one call the
+analysis's compiled change-point search (loading it from numba's cache cost
+0.6-0.9 s of CPU, which the first summary used to carry: 9-15 ms a run of 64).
 
     python benchmarks/bench_overhead.py [--replicas 64] [--periods 1000]
 
@@ -35,6 +37,9 @@ def main() -> None:
     parser.add_argument("--periods", type=int, default=1000)
     args = parser.parse_args()
 
+    import numpy as np
+
+    from granpipe.analysis.steady import pelt_l2
     from granpipe.batch import replica_batch
     from granpipe.scene import Scene
     from granpipe.simulate import simulate
@@ -48,7 +53,8 @@ def main() -> None:
     analysis = {name: [int(round(p * scale)) for p in config["analysis"][name]]
                 for name in ("window", "energy_window")}
     simulate(Scene.from_dict(scene).replace(integration={"periods": 2, "transient_periods": 1}),
-             progress=False)  # compile (or load) the kernels before the clock starts
+             progress=False)  # compile (or load) the kernels before the clock starts ...
+    pelt_l2(np.zeros((4, 5)), 1.0, 1)  # ... and the analysis's change-point search (~0.6 s to load)
     runs = {f"G20_r{r}": {"scene": scene, "replica": r} for r in range(args.replicas)}
     with tempfile.TemporaryDirectory() as scratch:
         root = Path(scratch)

@@ -107,6 +107,18 @@ def test_atomic_flushes_the_file_to_disk_before_the_rename(tmp_path, monkeypatch
     assert [p.name for p in tmp_path.iterdir()] == ["out.bin"] and (tmp_path / "out.bin").read_bytes() == b"data"
 
 
+def test_a_checkpoint_is_renamed_without_a_flush_and_an_empty_one_is_made_again(tmp_path, monkeypatch):
+    """A checkpoint skips the flush (most of its cost): what a crash can leave of
+    it, an empty or torn file, fails its magic or CRC and its run is made again."""
+    events = []
+    monkeypatch.setattr(os, "fsync", lambda fd: events.append("fsync"))
+    path = batchfile.save_checkpoint(tmp_path, "k1", {"run": xr.Dataset({"x": ("t", np.arange(3.0))})})
+    monkeypatch.undo()
+    assert events == [] and list(batchfile.load_checkpoints(tmp_path)) == ["k1"]
+    path.write_bytes(b"")
+    assert batchfile.load_checkpoints(tmp_path) == {}
+
+
 @pytest.mark.parametrize("error, raised", [(OSError(28, "No space left on device"), WriteError),
                                            (ValueError("not a write error"), ValueError),
                                            (KeyboardInterrupt(), KeyboardInterrupt)])

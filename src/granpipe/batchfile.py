@@ -97,8 +97,9 @@ def _shared_dims(runs: list[xr.Dataset]) -> set[str]:
     for dim in dims:
         if not all(dim in ds.sizes and ds.sizes[dim] == runs[0].sizes[dim] for ds in runs):
             continue
-        if dim in runs[0].coords and not all(
-                dim in ds.coords and _same(ds[dim].values, runs[0][dim].values) for ds in runs):
+        first = runs[0].variables[dim].values if dim in runs[0].coords else None
+        if first is not None and not all(
+                dim in ds.coords and _same(ds.variables[dim].values, first) for ds in runs):
             continue
         shared.add(dim)
     return shared
@@ -127,7 +128,7 @@ def _impact_inputs(ds: xr.Dataset) -> dict | None:
     transient = int(np.argmax(counts.values[:, 0] >= 0)) if counts is not None else 0
     if counts is not None and not (counts.values[:, 0] >= 0).any():
         transient = ds.sizes["period"]
-    return {"period_s": float(ds.attrs["derived_period_s"]), "first_period": int(ds["period"].values[0]),
+    return {"period_s": float(ds.attrs["derived_period_s"]), "first_period": int(ds.variables["period"].values[0]),
             "periods": int(ds.sizes["period"]), "transient_periods": transient}
 
 
@@ -215,12 +216,12 @@ def pack(runs: Mapping[str, xr.Dataset], index: Mapping[str, Mapping[str, object
 
 
 def run_names(batch: xr.Dataset) -> list[str]:
-    return [str(name) for name in batch[RUN_DIM].values]
+    return [str(name) for name in batch.variables[RUN_DIM].values]
 
 
 def _offsets(batch: xr.Dataset) -> dict[str, np.ndarray]:
     dims = str(batch.attrs.get("ragged_dims", "")).split()
-    return {d: np.concatenate([[0], np.cumsum(batch[_per_run(d)].values)]) for d in dims}
+    return {d: np.concatenate([[0], np.cumsum(batch.variables[_per_run(d)].values)]) for d in dims}
 
 
 def unpack(batch: xr.Dataset, name: str, variables: Iterable[str] | None = None) -> xr.Dataset:
@@ -241,7 +242,7 @@ def unpack_all(batch: xr.Dataset, variables: Iterable[str] | None = None) -> dic
 
 def _unpack_at(batch: xr.Dataset, i: int, offsets: Mapping[str, np.ndarray],
                wanted: Iterable[str] | None) -> xr.Dataset:
-    meta = json.loads(str(batch[META].values[i]))
+    meta = json.loads(str(batch.variables[META].values[i]))
     data_names = meta["variables"] if wanted is None else [n for n in meta["variables"] if n in set(wanted)]
 
     def piece(name: str) -> xr.Variable:
@@ -310,7 +311,7 @@ class RunView(Mapping):
 def run_views(batch: xr.Dataset) -> list[RunView]:
     """Every run of a loaded batch as a :class:`RunView`, in order."""
     offsets = _offsets(batch)
-    return [RunView(batch, i, offsets, json.loads(str(meta))) for i, meta in enumerate(batch[META].values)]
+    return [RunView(batch, i, offsets, json.loads(str(meta))) for i, meta in enumerate(batch.variables[META].values)]
 
 
 def open_run_views(refs: Iterable[str | Path]) -> list[RunView]:
@@ -438,7 +439,8 @@ def save_checkpoint(folder: str | Path, key: str, parts: Mapping[str, xr.Dataset
     header = json.dumps({"datasets": meta, "arrays": places, "crc32": zlib.crc32(payload)},
                         allow_nan=True).encode()
     path = folder / f"{key}.ckpt"
-    with atomic(path) as tmp, open(tmp, "wb") as file:
+    # not flushed to disk: after a crash a torn checkpoint fails its CRC and its run is made again
+    with atomic(path, durable=False) as tmp, open(tmp, "wb") as file:
         file.write(CHECKPOINT_MAGIC + len(header).to_bytes(8, "little") + header + payload)
     return path
 

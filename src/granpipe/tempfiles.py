@@ -77,19 +77,26 @@ def write_error(path: Path, err: BaseException) -> WriteError:
 
 
 @contextmanager
-def atomic(path: str | Path, errors: tuple[type[BaseException], ...] = (OSError,)) -> Iterator[Path]:
+def atomic(path: str | Path, errors: tuple[type[BaseException], ...] = (OSError,),
+           durable: bool = True) -> Iterator[Path]:
     """A temporary name beside ``path`` for the block to write: when the block
     ends, the file is flushed to disk and renamed onto ``path``; on any exception
     (interrupts included) it is removed, and one of ``errors`` is raised as the
     :class:`WriteError` naming ``path`` (:func:`write_error`). The name is fixed
     before the file exists, so an interrupt at any moment after its creation
-    lands here and the file is removed."""
+    lands here and the file is removed.
+
+    ``durable=False`` renames without the flush, for a file whose reader
+    detects a torn or empty one and whose loss in a crash costs only its
+    recomputation (a checkpoint, granpipe.batchfile.save_checkpoint): the
+    flush is most of a checkpoint's cost."""
     path = Path(path)
     tmp = temporary_path(path)
     try:
         yield tmp
-        with open(tmp, "rb") as file:
-            os.fsync(file.fileno())
+        if durable:
+            with open(tmp, "rb") as file:
+                os.fsync(file.fileno())
         os.replace(tmp, path)
     except errors as err:
         _discard(tmp)

@@ -35,8 +35,8 @@ def master_energy_J(scene, n_resonant: float) -> float:
 def energy_stats(ds: xr.Dataset, scene, first_period: int, end_period: int,
                  n_resonant: int) -> dict[str, float]:
     """The module table's variables over periods [first_period, end_period)."""
-    kinetic = float(np.nanmean(ds["kinetic_energy"].values[first_period:end_period]))
-    elastic = float(np.nanmean(ds["elastic_energy"].values[first_period:end_period]))
+    kinetic = float(np.nanmean(ds.variables["kinetic_energy"].values[first_period:end_period]))
+    elastic = float(np.nanmean(ds.variables["elastic_energy"].values[first_period:end_period]))
     total = kinetic + elastic
     e1 = master_energy_J(scene, 1)
     return {

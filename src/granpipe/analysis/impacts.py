@@ -44,14 +44,14 @@ def episode_durations(ds: xr.Dataset, scene, first_period: int, end_period: int)
     positive entry speed: kind, entry speed [m/s], measured, closed-form and
     elastic durations [s]."""
     d = physics.derive(scene)
-    start = ds["episode_start"].values
-    speed = ds["episode_entry_speed"].values
+    start = ds.variables["episode_start"].values
+    speed = ds.variables["episode_entry_speed"].values
     # counted from the run's own first period, as the windows are (a continued
     # run's times are absolute, its period coordinate starts at the parent's end)
-    first = int(ds["period"].values[0]) if "period" in ds.coords and ds["period"].size else 0
+    first = int(ds.variables["period"].values[0]) if "period" in ds.coords and ds.variables["period"].size else 0
     period = np.floor(start / d.period_s) - first
     use = (period >= first_period) & (period < end_period) & (speed > 0.0)
-    kind = contact_kind(ds["episode_contact"].values[use], scene.grains.N)
+    kind = contact_kind(ds.variables["episode_contact"].values[use], scene.grains.N)
     speed = speed[use]
     stiffness = np.where(kind == 0, d.k_wall, d.k_grain)
     reduced_mass = np.where(kind == 0, d.mass_kg, d.mass_kg / 2.0)
@@ -59,7 +59,7 @@ def episode_durations(ds: xr.Dataset, scene, first_period: int, end_period: int)
     # the closed forms are plain arithmetic, so they take arrays as they are
     theory = physics.contact_duration_s(stiffness, reduced_mass, speed, eta)
     elastic = physics.elastic_duration_s(stiffness, reduced_mass, speed)
-    measured = ds["episode_end"].values[use] - start[use]
+    measured = ds.variables["episode_end"].values[use] - start[use]
     return {"kind": kind, "entry_speed_m_s": speed, "measured_s": measured,
             "theory_s": theory, "elastic_s": elastic}
 

@@ -89,7 +89,7 @@ class Segments:
 
 def first_recorded_period(ds: xr.Dataset) -> int:
     """First period whose impacts were recorded (impact_count >= 0)."""
-    recorded = np.flatnonzero((ds["impact_count"].values >= 0).all(axis=1))
+    recorded = np.flatnonzero((ds.variables["impact_count"].values >= 0).all(axis=1))
     if recorded.size == 0:
         raise ValueError("the run recorded no impacts (all impact_count < 0)")
     return int(recorded[0])
@@ -97,16 +97,16 @@ def first_recorded_period(ds: xr.Dataset) -> int:
 
 def chain_energy_J(ds: xr.Dataset) -> np.ndarray:
     """Period-averaged kinetic plus elastic energy (period,) [J]."""
-    return ds["kinetic_energy"].values + ds["elastic_energy"].values
+    return ds.variables["kinetic_energy"].values + ds.variables["elastic_energy"].values
 
 
 def period_features(ds: xr.Dataset, energy_scale_J: float) -> np.ndarray:
     """Feature matrix (period, 5): energy / energy_scale_J, impact count per
     wall, cos and sin of 2 pi times the largest-impact phase per wall."""
-    angle = 2.0 * np.pi * ds["largest_impact_phase"].values
+    angle = 2.0 * np.pi * ds.variables["largest_impact_phase"].values
     cos = np.nan_to_num(np.cos(angle))
     sin = np.nan_to_num(np.sin(angle))
-    counts = ds["impact_count"].values.astype(float)
+    counts = ds.variables["impact_count"].values.astype(float)
     return np.column_stack([chain_energy_J(ds) / energy_scale_J, counts, cos, sin])
 
 

@@ -117,8 +117,8 @@ def _classify_range(ds: xr.Dataset, start: int, end: int, n_grains: int,
                     energy_scale_J: float) -> modes.Classification | None:
     """Classification over the recorded periods of [start, end), None if there are none;
     energies in units of ``energy_scale_J`` (E_1)."""
-    counts = ds["impact_count"].values[start:end]
-    phases = ds["largest_impact_phase"].values[start:end]
+    counts = ds.variables["impact_count"].values[start:end]
+    phases = ds.variables["largest_impact_phase"].values[start:end]
     level = steady.chain_energy_J(ds)[start:end] / energy_scale_J
     recorded = (counts >= 0).all(axis=1)
     if not recorded.any():
