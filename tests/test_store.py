@@ -97,3 +97,38 @@ def test_a_damaged_previous_file_or_checkpoint_is_made_again(tmp_path):
     t = job(tmp_path, runs())
     assert t.simulated == 2
     open_dataset(tmp_path / "runs.nc")  # whole again
+
+
+def runs_only_job(tmp_path, spec):
+    return batch.replica_batch(spec, tmp_path / "runs.nc", None, REPLICAS, None, SOURCES, tmp_path / "checkpoints")
+
+
+def test_a_batch_of_runs_alone_summarises_nothing_and_reuses_its_runs(tmp_path, monkeypatch):
+    """The occupation study's batches (granpipe.workflow.plan.RUNS_ONLY_STUDIES): no
+    summary is made, none written; the runs are those of a summarised batch, bit for bit;
+    a killed job's checkpoints and the previous file are reused as for any batch."""
+    from granpipe import simulate as simulate_module
+
+    real, calls = simulate_module.simulate, []
+
+    def dies_on_the_second(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(simulate_module, "simulate", dies_on_the_second)
+    with pytest.raises(KeyboardInterrupt):
+        runs_only_job(tmp_path, runs(replicas=3))
+    monkeypatch.setattr(simulate_module, "simulate", real)
+    t = runs_only_job(tmp_path, runs(replicas=3))
+    assert (t.simulated, t.reused, t.analysis) == (2, 1, 0.0)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["runs.nc"]
+    assert (runs_only_job(tmp_path, runs(replicas=3)).simulated) == 0
+    summarised = tmp_path / "summarised"
+    summarised.mkdir()
+    job(summarised, runs(replicas=3))
+    alone, with_summaries = open_dataset(tmp_path / "runs.nc"), open_dataset(summarised / "runs.nc")
+    assert "summary_key" not in alone.variables
+    for name in ("energy_start", "kinetic_energy", "final_x", "impact_time", "run_key"):
+        np.testing.assert_array_equal(alone[name].values, with_summaries[name].values)

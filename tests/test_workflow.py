@@ -305,7 +305,7 @@ def test_the_occupation_study_is_batches_of_its_own_aggregate_and_two_figures(do
     quote it (those of Figs. 5 and 9 set their points and steps against the long runs)."""
     done.write_config(with_change(TINY, lambda c: c["studies"]["occupation"].update(replicas=3)))
     assert done.planned() == Counter({
-        ("simulate", batch(OCCUPATION_SCAN, 20)): 1, ("aggregate_occupation", ""): 1,
+        ("simulate_runs", batch(OCCUPATION_SCAN, 20)): 1, ("aggregate_occupation", ""): 1,
         **{(figure, ""): 1 for figure in OCCUPATION_CAPTIONS},   # a figure includes its caption's numbers
         **{("caption", f"figure={figure}"): 1 for figure in OCCUPATION_CAPTIONS}})
 
@@ -314,7 +314,7 @@ def test_the_smoke_config_plans_the_occupation_study(tmp_path):
     """CI's smoke run makes occupation.nc from one batch of long runs, and Figs. 10-11."""
     work = Workflow.create(tmp_path, merged_config("config.yaml", "smoke.yaml"))
     planned = work.planned()
-    assert planned[("simulate", "scan=f50_N3_phi0.5_p600t0, bin=b001")] == 1
+    assert planned[("simulate_runs", "scan=f50_N3_phi0.5_p600t0, bin=b001")] == 1
     for job in (("aggregate_occupation", ""), ("fig10_occupation", ""), ("fig11_residence", ""),
                 ("caption", "figure=fig10_occupation"), ("caption", "figure=fig11_residence")):
         assert planned[job] == 1, job
@@ -348,9 +348,21 @@ def test_editing_a_kernel_reruns_every_simulation(done):
     kernel = done.root / "src" / "granpipe" / "kernels" / "verlet.py"
     kernel.write_text(kernel.read_text() + "\n# an edit\n")
     planned = done.planned()
-    simulated = {where for rule, where in planned if rule == "simulate"}
+    simulated = {where for rule, where in planned if rule in ("simulate", "simulate_runs")}
     assert len(simulated) == len(list((done.root / "results" / "runs").glob("*/*")))
     assert sum(rule == "continuation" for rule, _ in planned) == 2
+
+
+def test_editing_the_analysis_resummarises_every_batch_but_not_the_runs_alone(done):
+    """The occupation study's batches hold no summaries (granpipe.workflow.plan.RUNS_ONLY_STUDIES):
+    an edit of the analysis reruns every other batch, never theirs."""
+    module = done.root / "src" / "granpipe" / "analysis" / "modes.py"
+    module.write_text(module.read_text() + "\n# an edit\n")
+    planned = done.planned()
+    assert not (done.root / "results" / "summaries" / OCCUPATION_SCAN).exists()
+    assert not any(rule == "simulate_runs" for rule, _ in planned)
+    summarised = {where for rule, where in planned if rule == "simulate"}
+    assert len(summarised) == len(list((done.root / "results" / "summaries").glob("*/*")))
 
 
 def _reversed_keys(value):
@@ -535,6 +547,7 @@ def test_occupation_of_a_real_run_is_one_dataset_of_the_study_s_runs(ran):
     and read as levels: occupation.nc on (Gamma, phi, N, f, level) with the
     continuation dwell of the coexistence study in its attributes."""
     ran.snakemake("results/sweeps/occupation.nc", cores=2)
+    assert not (ran.root / "results" / "summaries" / OCCUPATION_SCAN).exists()   # nothing reads them
     runs = open_dataset(ran.root / "results" / "runs" / OCCUPATION_SCAN / "b020.nc")
     assert list(runs["run"].values) == ["G20_r0", "G20_r1"]
     assert runs["kinetic_energy"].sizes["period"] == 8  # the study's length, not the scene's 4

@@ -15,6 +15,12 @@ replaces them) or in its checkpoint folder, where each run is kept as soon
 as it is made and which the job removes once its files are written. So a
 batch rerun because one of its runs changed, or because more replicas were
 asked for, or after the job was killed, simulates only the runs it lacks.
+
+A batch whose studies read only its runs (the occupation study's long runs,
+granpipe.workflow.plan.RUNS_ONLY_STUDIES) is simulated without summaries
+(:func:`replica_batch` with no summaries file): a summary of a 20,000-period
+run cost up to 1.7 times its kernel (the change-point search grows with the
+square of the run's length where the run does not switch).
 """
 
 from __future__ import annotations
@@ -49,9 +55,10 @@ class Timings:
 
 
 class Results:
-    """The runs and summaries of one job, by key: what it may reuse and what it made."""
+    """The runs and summaries of one job, by key: what it may reuse and what it made
+    (``summaries_path`` None: the runs only, unsummarised)."""
 
-    def __init__(self, runs_path: Path, summaries_path: Path, checkpoints: Path, timings: Timings):
+    def __init__(self, runs_path: Path, summaries_path: Path | None, checkpoints: Path, timings: Timings):
         self.checkpoints, self.timings = checkpoints, timings
         start = time.perf_counter()
         self.previous = _previous(runs_path, summaries_path)
@@ -61,12 +68,14 @@ class Results:
         self.summaries: dict[str, xr.Dataset] = {}
         self.index: dict[str, dict] = {}
 
-    def get(self, name: str, run_key: str, summary_key: str, make_run: Callable[[], xr.Dataset],
-            summarise: Callable[[xr.Dataset], xr.Dataset], index: Mapping[str, object]) -> xr.Dataset:
-        """The run ``name`` (reused by key, else made) with its summary; the run."""
+    def get(self, name: str, run_key: str, summary_key: str | None, make_run: Callable[[], xr.Dataset],
+            summarise: Callable[[xr.Dataset], xr.Dataset] | None, index: Mapping[str, object]) -> xr.Dataset:
+        """The run ``name`` (reused by key, else made) with its summary (none where
+        ``summarise`` is None); the run."""
         t = self.timings
         run, summary = self._reused(run_key, summary_key)
-        if run is None:
+        made = run is None
+        if made:
             start = time.perf_counter()
             run = make_run()
             t.simulate += time.perf_counter() - start
@@ -76,24 +85,31 @@ class Results:
         else:
             t.reused += 1
             print(f"{name}: reused", file=sys.stderr)
-        if summary is None:
+        if summarise is not None and summary is None:
             start = time.perf_counter()
             summary = summarise(run)
             t.analysis += time.perf_counter() - start
+            made = True
+        if made:
             start = time.perf_counter()
-            batchfile.save_checkpoint(self.checkpoints, run_key, {"run": run, "summary": summary,
-                                                                  "key": _key_dataset(summary_key)})
+            parts = {"run": run, "key": _key_dataset(summary_key)}
+            if summary is not None:
+                parts["summary"] = summary
+            batchfile.save_checkpoint(self.checkpoints, run_key, parts)
             t.io += time.perf_counter() - start
-        self.runs[name], self.summaries[name] = run, summary
-        self.index[name] = {**index, "run_key": run_key, "summary_key": summary_key}
+        self.runs[name] = run
+        self.index[name] = {**index, "run_key": run_key}
+        if summarise is not None:
+            self.summaries[name] = summary
+            self.index[name]["summary_key"] = summary_key
         t.names.append(name)
         return run
 
-    def _reused(self, run_key: str, summary_key: str):
+    def _reused(self, run_key: str, summary_key: str | None):
         kept = self.kept.get(run_key)
         if kept is not None:
-            same = str(kept["key"].attrs.get("summary_key")) == summary_key
-            return kept["run"], kept["summary"] if same else None
+            same = summary_key is not None and str(kept["key"].attrs.get("summary_key")) == summary_key
+            return kept["run"], kept.get("summary") if same else None
         if run_key in self.previous:
             start = time.perf_counter()
             run, summary = self.previous[run_key](summary_key)
@@ -101,20 +117,23 @@ class Results:
             return run, summary
         return None, None
 
-    def write(self, runs_path: Path, summaries_path: Path, title: str) -> None:
-        """Both batch files, atomically; then the checkpoints go."""
+    def write(self, runs_path: Path, summaries_path: Path | None, title: str) -> None:
+        """Both batch files (the runs' alone where ``summaries_path`` is None),
+        atomically; then the checkpoints go."""
         start = time.perf_counter()
         write_netcdf(batchfile.pack(self.runs, self.index, f"granpipe runs: {title}"), runs_path)
-        write_netcdf(batchfile.pack(self.summaries, self.index, f"granpipe summaries: {title}"), summaries_path)
+        if summaries_path is not None:
+            write_netcdf(batchfile.pack(self.summaries, self.index, f"granpipe summaries: {title}"),
+                         summaries_path)
         batchfile.remove_checkpoints(self.checkpoints)
         self.timings.io += time.perf_counter() - start
 
 
-def _key_dataset(summary_key: str) -> xr.Dataset:
-    return xr.Dataset(attrs={"summary_key": summary_key})
+def _key_dataset(summary_key: str | None) -> xr.Dataset:
+    return xr.Dataset(attrs={} if summary_key is None else {"summary_key": summary_key})
 
 
-def _previous(runs_path: Path, summaries_path: Path) -> dict[str, Callable]:
+def _previous(runs_path: Path, summaries_path: Path | None) -> dict[str, Callable]:
     """{run key: (summary key -> (run, summary or None))} from a batch's previous files;
     a damaged or missing file offers nothing (its runs are made again)."""
     try:
@@ -124,16 +143,20 @@ def _previous(runs_path: Path, summaries_path: Path) -> dict[str, Callable]:
     except (CorruptDatasetError, OSError) as err:
         print(f"granpipe: {err}; its runs are made again", file=sys.stderr)
         return {}
-    try:
-        summaries = batchfile.load_batch(summaries_path)
-        summary_keys = dict(zip(batchfile.run_names(summaries), (str(k) for k in summaries["summary_key"].values)))
-    except (CorruptDatasetError, OSError, KeyError):
-        summaries, summary_keys = None, {}
+    summaries, summary_keys = None, {}
+    if summaries_path is not None:
+        try:
+            summaries = batchfile.load_batch(summaries_path)
+            summary_keys = dict(zip(batchfile.run_names(summaries),
+                                    (str(k) for k in summaries["summary_key"].values)))
+        except (CorruptDatasetError, OSError, KeyError):
+            summaries, summary_keys = None, {}
     names = batchfile.run_names(runs)
     out = {}
     for name, key in zip(names, (str(k) for k in runs["run_key"].values)):
         def reuse(summary_key, name=name):
-            summary = batchfile.unpack(summaries, name) if summary_keys.get(name) == summary_key else None
+            same = summary_key is not None and summary_keys.get(name) == summary_key
+            summary = batchfile.unpack(summaries, name) if same else None
             return batchfile.unpack(runs, name), summary
         out[key] = reuse
     return out
@@ -163,8 +186,8 @@ def summary_key(run_key: str, analysis: Mapping[str, object], code: str) -> str:
     return recipe_key({"kind": "summary", "run": run_key, "code": code, **dict(analysis)})
 
 
-def replica_batch(runs: Mapping[str, Mapping], runs_path: str | Path, summaries_path: str | Path,
-                  replicas: Mapping[str, object], analysis: Mapping[str, object],
+def replica_batch(runs: Mapping[str, Mapping], runs_path: str | Path, summaries_path: str | Path | None,
+                  replicas: Mapping[str, object], analysis: Mapping[str, object] | None,
                   sources: Mapping[str, str], checkpoints: str | Path) -> Timings:
     """Simulate and summarise every run of a batch; its timings.
 
@@ -172,12 +195,15 @@ def replica_batch(runs: Mapping[str, Mapping], runs_path: str | Path, summaries_
     the config's seed and velocity_scale; ``analysis``: summarize_run's
     windows; ``sources``: the code digests of the simulation and the analysis;
     ``checkpoints``: the folder that keeps finished runs until the files are written.
+    ``summaries_path`` None (and ``analysis`` None): the runs only, for a batch
+    whose studies read its runs alone (granpipe.workflow.plan.RUNS_ONLY_STUDIES).
     """
-    runs_path, summaries_path = Path(runs_path), Path(summaries_path)
+    runs_path = Path(runs_path)
+    summaries_path = None if summaries_path is None else Path(summaries_path)
     timings = Timings()
     results = Results(runs_path, summaries_path, Path(checkpoints), timings)
     seed, scale = int(replicas["seed"]), float(replicas["velocity_scale"])
-    summarise = _summariser(analysis)
+    summarise = None if summaries_path is None else _summariser(analysis)
     for name, spec in runs.items():
         replica = int(spec["replica"])
         scene = replica_scene(Scene.from_dict(spec["scene"]), seed, replica, scale)
@@ -185,8 +211,8 @@ def replica_batch(runs: Mapping[str, Mapping], runs_path: str | Path, summaries_
         key = recipe_key({"kind": "run", "scene": scene.to_dict(), "attrs": attrs, "code": sources["simulation"]})
         point = {"Gamma": _number(scene.drive.Gamma), "phi": _number(scene.tube.phi), "N": scene.grains.N,
                  "f": scene.drive.frequency_Hz, "replica": replica}
-        results.get(name, key, summary_key(key, analysis, sources["analysis"]), _simulator(scene, attrs),
-                    summarise, point)
+        summary = None if summarise is None else summary_key(key, analysis, sources["analysis"])
+        results.get(name, key, summary, _simulator(scene, attrs), summarise, point)
     results.write(runs_path, summaries_path, runs_path.stem)
     print(f"{timings.simulated} simulated, {timings.reused} reused; kernel {timings.kernel:.2f} s, "
           f"analysis {timings.analysis:.2f} s, I/O {timings.io:.2f} s", file=sys.stderr)

@@ -4,6 +4,7 @@
 # runs on every call (dry runs, --lint, --report) and in every cluster job.
 import math
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -40,6 +41,18 @@ except ConfigError as err:
     sys.exit(f"Error in the workflow config: {err}")
 
 SOURCES = stage_hashes()
+
+
+def scans_pattern(scans):
+    """A wildcard constraint that matches exactly these scans (none: nothing)."""
+    return "|".join(re.escape(scan) for scan in sorted(scans)) or "(?!)"
+
+
+# simulate makes a batch's runs and summaries, simulate_runs the runs alone
+UNSUMMARISED_SCANS = scans_pattern(PLAN.unsummarised_scans)
+SUMMARISED_SCANS = scans_pattern(
+    {scan for scan, _ in PLAN.batches} - PLAN.unsummarised_scans
+)
 
 
 def rule_resources(name):

@@ -2,7 +2,9 @@
 # modes, phases, energies) in the same job, from the runs in memory: one file
 # of runs and one of summaries per batch (granpipe.batchfile). The outputs are
 # update() files: a job finds its batch's previous runs there (and a killed
-# job's in its checkpoint folder) and simulates only the runs it lacks.
+# job's in its checkpoint folder) and simulates only the runs it lacks. A scan
+# that only studies reading their runs alone hold (the occupation study's long
+# runs) is simulated by simulate_runs, without summaries.
 
 
 rule simulate:
@@ -18,7 +20,7 @@ rule simulate:
     benchmark:
         "results/benchmarks/simulate/{scan}/{bin}.tsv"
     wildcard_constraints:
-        scan=r"f[^/_]+_N\d+_phi[^/_]+(_p\d+t\d+)?",
+        scan=SUMMARISED_SCANS,
         bin=r"b\d+",
     conda:
         "../envs/granpipe.yaml"
@@ -36,6 +38,36 @@ rule simulate:
         ),
     script:
         "../scripts/simulate.py"
+
+
+rule simulate_runs:
+    input:
+        checked_outputs("results/runs/{scan}/{bin}.nc"),
+    output:
+        runs=update("results/runs/{scan}/{bin}.nc"),
+    log:
+        "results/logs/simulate/{scan}/{bin}.log",
+    benchmark:
+        "results/benchmarks/simulate/{scan}/{bin}.tsv"
+    wildcard_constraints:
+        scan=UNSUMMARISED_SCANS,
+        bin=r"b\d+",
+    conda:
+        "../envs/granpipe.yaml"
+    threads: 1
+    resources:
+        runtime=simulate_runtime,
+        mem_mb=rule_resources("simulate")["mem_mb"],
+    params:
+        runs=batch_runs,
+        replicas=config["replicas"],
+        # no analysis: editing it reruns no batch of runs alone
+        sources={"simulation": SOURCES["simulation"]},
+        checkpoints=lambda wildcards: checkpoint_folder(
+            f"results/runs/{wildcards.scan}/{wildcards.bin}.nc"
+        ),
+    script:
+        "../scripts/simulate_runs.py"
 
 
 # Continuation sweeps: one job per study, scan and direction, its steps in

@@ -27,7 +27,9 @@ referred to as ``file::name`` (:func:`run_name`, e.g. ``G20_r3``).
 ===================================================  =========================
 results/runs/<scan>/<bin>.nc                         a batch's runs (scan
                                                      f50_N5_phi0.5, bin b004)
-results/summaries/<scan>/<bin>.nc                    their summaries
+results/summaries/<scan>/<bin>.nc                    their summaries (none
+                                                     for a scan that only
+                                                     RUNS_ONLY_STUDIES hold)
 results/continuation/<study>/<scan>/<direction>/     a sweep's runs.nc and
                                                      summaries.nc
 results/checkpoints/...                              a running job's finished
@@ -59,6 +61,9 @@ STATES_STUDIES = ("coexistence", "fig6_phase_diagram_phi", "fig7_phase_diagram_N
 """Studies whose states are tabulated (results/sweeps/<study>_states.nc)."""
 OCCUPATION_STUDY = "occupation"
 """The study of long runs read as levels (results/sweeps/occupation.nc, Figs. 10-11)."""
+RUNS_ONLY_STUDIES = (OCCUPATION_STUDY,)
+"""Studies that read their runs alone, never their summaries (granpipe.analysis.occupation
+reads the long runs as blocks): a scan whose points only they hold has no summaries."""
 FIGURES = ("fig2_positions", "fig3_phase", "fig4_collisions", "fig5_energy",
            "fig6_phase_diagram_phi", "fig7_phase_diagram_N", "fig8_accuracy_cost", "fig9_hysteresis",
            "fig10_occupation", "fig11_residence")
@@ -287,6 +292,18 @@ class Plan:
         check_memory(config, points_of, scene_objects)
         return cls(points_of, scenes, config["batching"]["Gamma_bin_width"], replicas, counts, continuations)
 
+    @cached_property
+    def unsummarised_scans(self) -> frozenset[str]:
+        """Scans whose points only :data:`RUNS_ONLY_STUDIES` hold: their batches are
+        simulated without summaries (rule simulate_runs)."""
+        summarised = {scan_id(p) for study, points in self.study_points.items()
+                      if study not in RUNS_ONLY_STUDIES for p in points}
+        return frozenset(scan_id(p) for p in self.scenes) - summarised
+
+    def batch_stages(self, scan: str) -> tuple[str, ...]:
+        """The stages a batch of ``scan`` has files for: runs, and summaries unless unsummarised."""
+        return ("runs",) if scan in self.unsummarised_scans else STAGES
+
     def batch_of(self, point: Point) -> tuple[str, str]:
         return scan_id(point), bin_id(point, self.bin_width)
 
@@ -361,6 +378,7 @@ class Plan:
         """Every figure, and every run and summary: they are results too, so a
         missing or damaged one is rebuilt."""
         figures = [f"results/figures/{figure}.{ext}" for figure in FIGURES for ext in ("pdf", "png")]
-        batches = [batch_file(stage, scan, bin) for stage in STAGES for scan, bin in sorted(self.batches)]
+        batches = [batch_file(stage, scan, bin) for stage in STAGES for scan, bin in sorted(self.batches)
+                   if stage in self.batch_stages(scan)]
         sweeps = [sweep.file(stage) for _, sweep in sorted(self.sweeps.items()) for stage in STAGES]
         return figures + batches + sweeps
