@@ -45,6 +45,27 @@ def test_every_run_comes_back_bit_for_bit_through_a_file(tmp_path):
         xr.testing.assert_identical(back, original)
 
 
+def test_text_is_stored_as_compressed_checksummed_characters_and_reads_back_as_numpy_str(tmp_path):
+    """granpipe.datasets.TEXT: variable-length strings sit in a heap that no filter
+    compresses (run_meta, ~4.5 kB of JSON a run, was most of a summaries file)."""
+    import netCDF4
+
+    meta = {f"G20_r{r}": run(3).assign_attrs(scene='{"long": "' + "x" * 4000 + f'", "r": {r}}}') for r in range(16)}
+    index = {name: {"Gamma": 20.0, "replica": r} for r, name in enumerate(meta)}
+    path = write_netcdf(batchfile.pack(meta, index, "test"), tmp_path / "batch.nc")
+    short = {name: ds.assign_attrs(scene="{}") for name, ds in meta.items()}
+    without = write_netcdf(batchfile.pack(short, index, "test"), tmp_path / "short.nc")
+    assert path.stat().st_size - without.stat().st_size < 16 * 4000 / 10   # 64 kB of text, compressed
+    with netCDF4.Dataset(path) as nc:
+        for name in ("run_meta", "state_mode", "run", "wall"):
+            assert nc.variables[name].dtype == "S1", name
+            assert nc.variables[name].filters()["zlib"] and nc.variables[name].filters()["fletcher32"], name
+    packed = open_dataset(path)
+    assert packed["state_mode"].dtype.kind == "U" and packed["run"].dtype.kind == "U"
+    for name, original in meta.items():
+        xr.testing.assert_identical(batchfile.open_run(path, name), original)
+
+
 def test_a_run_without_a_variable_comes_back_without_it():
     back = batchfile.unpack(batchfile.pack(RUNS, INDEX, "test"), "G20_r1")
     assert "x" not in back and "time" not in back.dims

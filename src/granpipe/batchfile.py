@@ -81,6 +81,7 @@ def _attr_json(value):
 
 def _plain_values(values: np.ndarray) -> np.ndarray:
     """Text as numpy str (netCDF reads it back as objects), everything else as is."""
+    values = np.asarray(values)
     if values.dtype.kind in "OSU":
         return np.asarray(values, dtype=str)
     return values

@@ -39,6 +39,13 @@ trajectory samples and 1.3e4 episodes) levels 1 / 2 / 4 / 6 give 9.89 / 9.88 /
 5.1 MB at level 1 (0.11 s against 0.03 s). Shuffle groups the bytes of the
 floats by significance, which is what zlib can compress."""
 
+TEXT = {"dtype": "S1"}
+"""netCDF4 encoding of every text array: characters (a fixed-width char array,
+UTF-8, read back as the same strings), not HDF5 variable-length strings, whose
+bytes sit in a heap that no filter compresses or checksums. A batch's run_meta
+(each run's attributes as JSON, its scene among them, ~4.5 kB a run) is most
+of a summaries file: 219 kB instead of 472 kB for a batch of 64 runs."""
+
 CHECKSUM = {"fletcher32": True}
 """HDF5's per-chunk Fletcher-32 checksum on every variable, coordinates
 included (they are stored in chunks for it): the library verifies a chunk
@@ -80,9 +87,9 @@ def content_digest(ds: xr.Dataset) -> str:
 
 def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
     """Write atomically: a temporary file in the target folder, then a rename.
-    Every data variable is compressed (:data:`COMPRESSION`); every variable
-    carries chunk checksums (:data:`CHECKSUM`), and the file a digest of the
-    rest (:data:`DIGEST_ATTRIBUTE`)."""
+    Every data variable and every text array is compressed (:data:`COMPRESSION`,
+    :data:`TEXT`); every variable carries chunk checksums (:data:`CHECKSUM`),
+    and the file a digest of the rest (:data:`DIGEST_ATTRIBUTE`)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     ds = ds.copy()
@@ -91,11 +98,16 @@ def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
     history = ds.attrs.get("history", "")
     ds.attrs["history"] = (history + "\n" if history else "") + f"{stamp} written by granpipe {__version__}"
     ds.attrs[DIGEST_ATTRIBUTE] = content_digest(ds)
-    encoding = {name: {**CHECKSUM, **(COMPRESSION if name in ds.data_vars else {})}
+    encoding = {name: {**CHECKSUM, **(COMPRESSION if name in ds.data_vars or _is_text(var) else {}),
+                       **(TEXT if _is_text(var) else {})}
                 for name, var in ds.variables.items() if var.ndim}
     with atomic(path, errors=(OSError, RuntimeError)) as tmp:   # netCDF: "HDF error" for a full disk
         ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=encoding)
     return path
+
+
+def _is_text(var: xr.Variable) -> bool:
+    return var.dtype.kind == "U" or (var.dtype.kind == "O" and all(isinstance(v, str) for v in var.values.flat))
 
 
 class CorruptDatasetError(OSError):
@@ -133,6 +145,17 @@ def open_dataset(path: str | Path) -> xr.Dataset:
     if recorded is not None and recorded != content_digest(ds):
         raise CorruptDatasetError(f"{path}: damaged: its attributes or scalar variables do not match "
                                   f"their checksum ({DIGEST_ATTRIBUTE})", path)
+    return _numpy_text(ds)
+
+
+def _numpy_text(ds: xr.Dataset) -> xr.Dataset:
+    """Text arrays as numpy str, as they were written (xarray reads :data:`TEXT`'s
+    characters as Python objects, variable-length strings as numpy str)."""
+    text = [name for name, var in ds.variables.items() if var.ndim and var.dtype.kind == "O" and _is_text(var)]
+    for name in text:
+        var = ds.variables[name]
+        numpy = xr.Variable(var.dims, var.values.astype(str), attrs=var.attrs)
+        ds = ds.assign_coords({name: numpy}) if name in ds.coords else ds.assign({name: numpy})
     return ds
 
 
