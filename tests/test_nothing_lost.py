@@ -204,11 +204,14 @@ def large_file(tmp_path_factory):
     return write_netcdf(ds, tmp_path_factory.mktemp("large") / "run.nc"), time
 
 
-def test_every_variable_carries_chunk_checksums(large_file):
+def test_every_variable_carries_chunk_checksums_or_is_small_and_in_the_digest(large_file):
     path, _ = large_file
     with netCDF4.Dataset(path) as nc:
         for name, var in nc.variables.items():
-            assert var.filters()["fletcher32"], name
+            if name == "grain":   # 5 integers: stored outside chunks, covered by the digest
+                assert var.chunking() == "contiguous" and not var.filters()["fletcher32"]
+            else:
+                assert var.filters()["fletcher32"], name
         assert nc.variables["x"].filters()["zlib"]
 
 
@@ -266,11 +269,42 @@ def good_summary(tmp_path_factory):
 
 
 def test_summary_round_trips_its_digest(good_summary):
-    """No false alarm: every kind of scalar and attribute of a summary reads back to its digest."""
+    """No false alarm: every kind of scalar, small array (floats with NaN, bools, integers)
+    and attribute of a summary reads back to its digest."""
     path, summary = good_summary
     back = open_dataset(path)
-    assert back.attrs[DIGEST_ATTRIBUTE] == content_digest(back)
+    unchunked = [name for name, var in back.variables.items() if var.ndim and var.encoding.get("contiguous")]
+    assert {"phase_locked", "mean_impact_phase", "state_start", "wall"} - {"wall"} <= set(unchunked)
+    assert back.attrs[DIGEST_ATTRIBUTE] == content_digest(back, unchunked)
     assert float(back.E_t) == float(summary.E_t)
+
+
+def test_flipped_byte_in_a_small_array_is_detected(good_summary, tmp_path):
+    """A small array sits outside any chunk (granpipe.datasets.SMALL_BYTES): the digest
+    covers it, as it covers the scalars."""
+    path, summary = good_summary
+    data = path.read_bytes()
+    offset = data.find(summary.mean_impact_phase.values.astype(np.float64).tobytes())
+    assert offset > 0
+    with pytest.raises(CorruptDatasetError, match="do not match their checksum"):
+        open_dataset(_flip(path, offset + 1, tmp_path / "summary.nc"))
+
+
+def test_a_file_of_chunked_arrays_only_reads_as_before(good_summary, tmp_path):
+    """A file written before small arrays were stored contiguous: its digest covers its
+    scalars alone, and it reads without a false alarm."""
+    import granpipe.datasets as datasets
+
+    _, summary = good_summary
+    old = datasets.SMALL_BYTES
+    try:
+        datasets.SMALL_BYTES = 0
+        path = write_netcdf(summary, tmp_path / "old.nc")
+    finally:
+        datasets.SMALL_BYTES = old
+    with netCDF4.Dataset(path) as nc:
+        assert all(var.chunking() != "contiguous" for var in nc.variables.values() if var.ndim)
+    assert float(open_dataset(path).E_t) == float(summary.E_t)
 
 
 def test_file_without_checksums_still_reads(tmp_path):

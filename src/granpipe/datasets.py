@@ -43,21 +43,33 @@ TEXT = {"dtype": "S1"}
 """netCDF4 encoding of every text array: characters (a fixed-width char array,
 UTF-8, read back as the same strings), not HDF5 variable-length strings, whose
 bytes sit in a heap that no filter compresses or checksums. A batch's run_meta
-(each run's attributes as JSON, its scene among them, ~4.5 kB a run) is most
-of a summaries file: 219 kB instead of 472 kB for a batch of 64 runs."""
+(each run's attributes as JSON, its scene among them) took ~4.5 kB a run in
+each of a batch's files, and takes ~0.45 kB (8 runs at N = 5: 36 -> 3.6 kB)."""
 
 CHECKSUM = {"fletcher32": True}
-"""HDF5's per-chunk Fletcher-32 checksum on every variable, coordinates
+"""HDF5's per-chunk Fletcher-32 checksum on every chunked variable, coordinates
 included (they are stored in chunks for it): the library verifies a chunk
 when it reads it, so a damaged chunk fails :func:`open_dataset`'s load.
-HDF5 stores a scalar variable outside any chunk, where no filter applies;
-:data:`DIGEST_ATTRIBUTE` covers those and the global attributes."""
+A scalar variable, and a small array (:data:`SMALL_BYTES`), sit outside any
+chunk, where no filter applies; :data:`DIGEST_ATTRIBUTE` covers those and the
+global attributes."""
+
+SMALL_BYTES = 16384
+"""Arrays up to this size (but text, and empty ones) are stored contiguous,
+outside any chunk: a chunked HDF5 variable costs ~3 kB of chunk index and
+header however small, and a batch's summaries are ~80 small arrays (a value or
+a few per run). Without a chunk they have no chunk checksum: the digest covers
+them. A summaries file of 8 runs at N = 5: 296 -> 116 kB, its runs file
+827 -> 753 kB."""
 
 DIGEST_ATTRIBUTE = "granpipe_sha256"
-"""Global attribute: SHA-256 of the scalar variables (most of a summary),
-which no chunk checksum covers (a flipped byte in E_t went unnoticed), and of
-the global attributes (the scene's JSON among them; HDF5 checksums the
-header that holds them as well). Checked by :func:`open_dataset` where present."""
+"""Global attribute: SHA-256 of the variables stored outside chunks, the
+scalars (most of a summary: a flipped byte in E_t went unnoticed) and the
+small arrays (:data:`SMALL_BYTES`), which no chunk checksum covers, and of the
+global attributes (the scene's JSON among them; HDF5 checksums the header that
+holds them as well). Checked by :func:`open_dataset` where present; which
+arrays it covers the file itself says (those stored contiguous), so a file
+written before small arrays were, whose arrays are all chunked, reads as before."""
 
 
 def _plain(value):
@@ -71,8 +83,19 @@ def _plain(value):
     return value
 
 
-def content_digest(ds: xr.Dataset) -> str:
-    """SHA-256 of the global attributes (but the digest) and scalar variables of ds.
+def _array_digest(values: np.ndarray) -> str:
+    """SHA-256 of an array's dtype, shape and bytes, every NaN as numpy's own (reading
+    gives that one for the fill value, where arithmetic may have left another)."""
+    if values.dtype.kind in "fc":
+        values = np.where(np.isnan(values), np.nan, values).astype(values.dtype)
+    digest = hashlib.sha256(f"{values.dtype.str}{values.shape}".encode())
+    digest.update(np.ascontiguousarray(values).tobytes())
+    return digest.hexdigest()
+
+
+def content_digest(ds: xr.Dataset, arrays=()) -> str:
+    """SHA-256 of the global attributes (but the digest), the scalar variables of ds
+    and the arrays named in ``arrays`` (those stored outside chunks).
 
     Not the variables' own attributes: decoding moves some of them (_FillValue,
     a time's units) into the encoding, so they are not the same before writing
@@ -81,6 +104,8 @@ def content_digest(ds: xr.Dataset) -> str:
         "attrs": {k: _plain(v) for k, v in ds.attrs.items() if k != DIGEST_ATTRIBUTE},
         "scalars": {name: _plain(var.values) for name, var in ds.variables.items() if var.ndim == 0},
     }
+    if arrays:
+        content["arrays"] = {name: _array_digest(ds.variables[name].values) for name in sorted(arrays)}
     text = json.dumps(content, sort_keys=True, default=repr, allow_nan=True)
     return hashlib.sha256(text.encode()).hexdigest()
 
@@ -97,9 +122,11 @@ def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
     stamp = datetime.now(timezone.utc).isoformat(timespec="seconds")
     history = ds.attrs.get("history", "")
     ds.attrs["history"] = (history + "\n" if history else "") + f"{stamp} written by granpipe {__version__}"
-    ds.attrs[DIGEST_ATTRIBUTE] = content_digest(ds)
-    encoding = {name: {**CHECKSUM, **(COMPRESSION if name in ds.data_vars or _is_text(var) else {}),
-                       **(TEXT if _is_text(var) else {})}
+    small = [name for name, var in ds.variables.items() if _is_small(var)]
+    ds.attrs[DIGEST_ATTRIBUTE] = content_digest(ds, small)
+    encoding = {name: {"contiguous": True} if name in small else
+                {**CHECKSUM, **(COMPRESSION if name in ds.data_vars or _is_text(var) else {}),
+                 **(TEXT if _is_text(var) else {})}
                 for name, var in ds.variables.items() if var.ndim}
     with atomic(path, errors=(OSError, RuntimeError)) as tmp:   # netCDF: "HDF error" for a full disk
         ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=encoding)
@@ -108,6 +135,17 @@ def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
 
 def _is_text(var: xr.Variable) -> bool:
     return var.dtype.kind == "U" or (var.dtype.kind == "O" and all(isinstance(v, str) for v in var.values.flat))
+
+
+def _is_small(var: xr.Variable) -> bool:
+    """Stored contiguous (:data:`SMALL_BYTES`); not an empty array, whose zero-length
+    dimension netCDF makes unlimited, which needs chunks."""
+    return var.ndim > 0 and 0 < var.size and var.dtype.itemsize * var.size <= SMALL_BYTES and not _is_text(var)
+
+
+def _unchunked_arrays(ds: xr.Dataset) -> list[str]:
+    """The arrays of a read file stored outside chunks (the digest's, :func:`write_netcdf`)."""
+    return [name for name, var in ds.variables.items() if var.ndim and var.encoding.get("contiguous")]
 
 
 class CorruptDatasetError(OSError):
@@ -142,7 +180,7 @@ def open_dataset(path: str | Path) -> xr.Dataset:
     if "granpipe_version" not in ds.attrs:
         raise CorruptDatasetError(f"{path}: not written by granpipe (no granpipe_version attribute)", path)
     recorded = ds.attrs.get(DIGEST_ATTRIBUTE)
-    if recorded is not None and recorded != content_digest(ds):
+    if recorded is not None and recorded != content_digest(ds, _unchunked_arrays(ds)):
         raise CorruptDatasetError(f"{path}: damaged: its attributes or scalar variables do not match "
                                   f"their checksum ({DIGEST_ATTRIBUTE})", path)
     return _numpy_text(ds)
@@ -151,12 +189,14 @@ def open_dataset(path: str | Path) -> xr.Dataset:
 def _numpy_text(ds: xr.Dataset) -> xr.Dataset:
     """Text arrays as numpy str, as they were written (xarray reads :data:`TEXT`'s
     characters as Python objects, variable-length strings as numpy str)."""
-    text = [name for name, var in ds.variables.items() if var.ndim and var.dtype.kind == "O" and _is_text(var)]
-    for name in text:
-        var = ds.variables[name]
-        numpy = xr.Variable(var.dims, var.values.astype(str), attrs=var.attrs)
-        ds = ds.assign_coords({name: numpy}) if name in ds.coords else ds.assign({name: numpy})
-    return ds
+    indexed = {}
+    for name, var in ds.variables.items():
+        if var.ndim and var.dtype.kind == "O" and _is_text(var):
+            if name in ds.indexes:   # an index is replaced, not written into
+                indexed[name] = xr.Variable(var.dims, var.values.astype(str), attrs=var.attrs)
+            else:
+                var.values = var.values.astype(str)
+    return ds.assign_coords(indexed) if indexed else ds
 
 
 def job_output_of(path: str | Path) -> Path:
