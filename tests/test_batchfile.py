@@ -66,6 +66,81 @@ def test_text_is_stored_as_compressed_checksummed_characters_and_reads_back_as_n
         xr.testing.assert_identical(batchfile.open_run(path, name), original)
 
 
+def impact_run(periods=30, transient=3, seed=0):
+    """A run with impact rows and the per-period records they make (granpipe.simulate.impact_records)."""
+    from granpipe.simulate import impact_records
+
+    rng = np.random.default_rng(seed)
+    period_s = 0.02
+    t = np.sort(rng.uniform(transient * period_s, periods * period_s, 5 * periods))
+    wall, force = rng.integers(0, 2, t.size).astype(np.int32), rng.random(t.size)
+    made = impact_records(wall, t, force, period_s, 0, periods, transient)
+    ds = xr.Dataset({"kinetic_energy": (("period",), rng.random(periods)),
+                     "impact_wall": (("impact",), wall), "impact_time": (("impact",), t),
+                     "impact_force": (("impact",), force),
+                     "impact_period": (("impact",), made["impact_period"]),
+                     "impact_phase": (("impact",), made["impact_phase"]),
+                     **{n: (("period", "wall"), made[n])
+                        for n in ("impact_count", "largest_impact_phase", "largest_impact_force")}},
+                    coords={"period": np.arange(periods), "wall": ["left", "right"], "impact": np.arange(t.size)},
+                    attrs={"derived_period_s": period_s, "N": 3})
+    for name in ds.variables:
+        ds[name].attrs.update(units="1", long_name=name)
+    return ds
+
+
+IMPACT_RUNS = {f"G20_r{r}": impact_run(seed=r) for r in range(3)}
+IMPACT_INDEX = {name: {"Gamma": 20.0, "replica": r} for r, name in enumerate(IMPACT_RUNS)}
+
+
+def test_records_keep_every_per_period_variable_bit_for_bit_and_say_the_rows_are_absent(tmp_path):
+    import netCDF4
+
+    rows = write_netcdf(batchfile.pack(IMPACT_RUNS, IMPACT_INDEX, "test"), tmp_path / "rows.nc")
+    records = write_netcdf(batchfile.pack(IMPACT_RUNS, IMPACT_INDEX, "test", impacts="records"),
+                           tmp_path / "records.nc")
+    packed = open_dataset(records)
+    assert "impact" not in packed.dims and batchfile.IMPACT_ROWS_ATTR in packed.attrs
+    assert batchfile.IMPACT_ROWS_ATTR not in open_dataset(rows).attrs
+    with netCDF4.Dataset(records) as nc:
+        assert nc.variables["impact_count"].dtype == np.int8         # -1 .. a few impacts a period
+    views = dict(zip(batchfile.run_names(packed), batchfile.run_views(packed)))
+    for name, original in IMPACT_RUNS.items():
+        back = batchfile.open_run(records, name)
+        per_impact = [n for n, v in original.variables.items() if "impact" in v.dims]
+        xr.testing.assert_identical(back.drop_attrs(deep=False), original.drop_vars(per_impact).drop_attrs(deep=False))
+        assert back.attrs == {**original.attrs, batchfile.IMPACT_ROWS_ATTR: back.attrs[batchfile.IMPACT_ROWS_ATTR]}
+        assert all(n in back.attrs[batchfile.IMPACT_ROWS_ATTR] for n in per_impact)
+        xr.testing.assert_identical(batchfile.open_run(rows, name), original)     # rows: as before
+        count = views[name]["impact_count"]
+        assert count.dtype == np.int32 and np.array_equal(count.values, original["impact_count"].values)
+        (asked,) = batchfile.open_runs([batchfile.reference(records, name)], variables=["impact_count"])
+        assert asked["impact_count"].dtype == np.int32 and "granpipe_stored_as" not in asked["impact_count"].attrs
+
+
+def test_records_take_under_half_the_rows_room(tmp_path):
+    """~5 impacts a period: 78 B a period of rows against 18 B of records (issue 19)."""
+    long = {name: impact_run(periods=4000, seed=r).drop_vars("kinetic_energy") for r, name in enumerate(IMPACT_RUNS)}
+    sizes = [write_netcdf(batchfile.pack(long, IMPACT_INDEX, "t", impacts=how), tmp_path / f"{how}.nc").stat().st_size
+             for how in ("rows", "records")]
+    assert sizes[1] < sizes[0] / 2, sizes
+
+
+def test_a_run_packed_again_without_rows_keeps_saying_so_and_bad_storage_is_refused():
+    once = batchfile.unpack(batchfile.pack(IMPACT_RUNS, IMPACT_INDEX, "t", impacts="records"), "G20_r1")
+    twice = batchfile.unpack(batchfile.pack({"G20_r1": once}, {"G20_r1": IMPACT_INDEX["G20_r1"]}, "t",
+                                            impacts="records"), "G20_r1")
+    xr.testing.assert_identical(twice, once)
+    with pytest.raises(ValueError, match="impacts = 'none'"):
+        batchfile.pack(IMPACT_RUNS, IMPACT_INDEX, "t", impacts="none")
+
+
+def test_the_smallest_integer_type_holds_the_counts():
+    assert batchfile._smallest_int(np.array([-1, 127])).dtype == np.int8
+    assert batchfile._smallest_int(np.array([-1, 128])).dtype == np.int16
+    assert batchfile._smallest_int(np.array([0, 40000])).dtype == np.int32
+
+
 def test_a_run_without_a_variable_comes_back_without_it():
     back = batchfile.unpack(batchfile.pack(RUNS, INDEX, "test"), "G20_r1")
     assert "x" not in back and "time" not in back.dims

@@ -423,6 +423,26 @@ def test_a_run_read_back_from_disk_and_a_replica_stack_give_the_same_states(swit
     assert int(ds["switches"].item()) == 2 * int(expected.spans.exit_seen.sum())
 
 
+def test_a_batch_of_impact_records_aggregates_as_one_of_impact_rows(switching_run, tmp_path):
+    """The occupation study's batches keep per-period impact records, not impact rows
+    (granpipe.batchfile, impacts="records"): occupation.nc is the same, value for value."""
+    import xarray as xr
+
+    from granpipe import batchfile
+    from granpipe.datasets import write_netcdf
+
+    runs = {f"G21_r{r}": switching_run for r in range(2)}
+    index = {name: {"Gamma": 21.0, "replica": r} for r, name in enumerate(runs)}
+    found = {}
+    for how in batchfile.IMPACT_STORAGE:
+        path = write_netcdf(batchfile.pack(runs, index, "t", impacts=how), tmp_path / f"{how}.nc")
+        found[how] = occ.occupation_from_references([batchfile.reference(path, name) for name in runs],
+                                                    draws=20, block_periods=25, skip_periods=0)
+    assert "impact_time" not in batchfile.load_batch(tmp_path / "records.nc").variables
+    assert int(found["records"]["switches"].item()) >= 2
+    xr.testing.assert_identical(found["records"], found["rows"])
+
+
 def test_a_run_without_impacts_is_refused_by_name(switching_run):
     with pytest.raises(ValueError, match="observables.impacts"):
         occ.detect_states(switching_run.drop_vars("impact_count"))

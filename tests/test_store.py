@@ -130,5 +130,23 @@ def test_a_batch_of_runs_alone_summarises_nothing_and_reuses_its_runs(tmp_path, 
     job(summarised, runs(replicas=3))
     alone, with_summaries = open_dataset(tmp_path / "runs.nc"), open_dataset(summarised / "runs.nc")
     assert "summary_key" not in alone.variables
-    for name in ("energy_start", "kinetic_energy", "final_x", "impact_time", "run_key"):
+    for name in ("energy_start", "kinetic_energy", "final_x", "run_key"):
         np.testing.assert_array_equal(alone[name].values, with_summaries[name].values)
+    # the runs alone keep their per-period impact records, not their impact rows
+    assert "impact_time" not in alone.variables and "impact_time" in with_summaries.variables
+    for name in batchfile.run_names(alone):
+        full, compact = batchfile.unpack(with_summaries, name), batchfile.unpack(alone, name)
+        for var in ("impact_count", "largest_impact_phase", "largest_impact_force", "kinetic_energy"):
+            assert compact[var].dtype == full[var].dtype, var
+            np.testing.assert_array_equal(compact[var].values, full[var].values)
+        assert batchfile.IMPACT_ROWS_ATTR in compact.attrs and batchfile.IMPACT_ROWS_ATTR not in full.attrs
+
+
+def test_a_summarised_job_makes_again_a_run_kept_without_its_impact_rows(tmp_path):
+    """A scan that another study comes to hold is summarised: its summaries read the
+    impact rows, which a batch of runs alone did not keep, so its runs are made again."""
+    runs_only_job(tmp_path, runs())
+    t = job(tmp_path, runs())
+    assert (t.simulated, t.reused) == (2, 0)
+    assert "impact_time" in open_dataset(tmp_path / "runs.nc").variables
+    assert job(tmp_path, runs()).reused == 2

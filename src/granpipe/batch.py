@@ -20,7 +20,11 @@ A batch whose studies read only its runs (the occupation study's long runs,
 granpipe.workflow.plan.RUNS_ONLY_STUDIES) is simulated without summaries
 (:func:`replica_batch` with no summaries file): a summary of a 20,000-period
 run cost up to 1.7 times its kernel (the change-point search grows with the
-square of the run's length where the run does not switch).
+square of the run's length where the run does not switch). Its file keeps each
+run's per-period impact records and not its per-impact rows (granpipe.batchfile,
+``impacts="records"``), which nothing of those studies reads: the occupation
+study's files go from 887 MB to 543 MB (77 to 47 B a period). A job that summarises its runs does not
+reuse such a run (its summary reads the rows): it simulates it again.
 """
 
 from __future__ import annotations
@@ -60,6 +64,7 @@ class Results:
 
     def __init__(self, runs_path: Path, summaries_path: Path | None, checkpoints: Path, timings: Timings):
         self.checkpoints, self.timings = checkpoints, timings
+        self.full = summaries_path is not None      # runs with every impact row, to be summarised
         start = time.perf_counter()
         self.previous = _previous(runs_path, summaries_path)
         self.kept = batchfile.load_checkpoints(checkpoints)
@@ -106,6 +111,12 @@ class Results:
         return run
 
     def _reused(self, run_key: str, summary_key: str | None):
+        run, summary = self._found(run_key, summary_key)
+        if run is not None and self.full and batchfile.IMPACT_ROWS_ATTR in run.attrs:
+            return None, None      # a batch of runs alone kept no impact rows; a summary needs them
+        return run, summary
+
+    def _found(self, run_key: str, summary_key: str | None):
         kept = self.kept.get(run_key)
         if kept is not None:
             same = summary_key is not None and str(kept["key"].attrs.get("summary_key")) == summary_key
@@ -118,10 +129,11 @@ class Results:
         return None, None
 
     def write(self, runs_path: Path, summaries_path: Path | None, title: str) -> None:
-        """Both batch files (the runs' alone where ``summaries_path`` is None),
-        atomically; then the checkpoints go."""
+        """Both batch files (the runs' alone, their impacts as per-period records, where
+        ``summaries_path`` is None), atomically; then the checkpoints go."""
         start = time.perf_counter()
-        write_netcdf(batchfile.pack(self.runs, self.index, f"granpipe runs: {title}"), runs_path)
+        impacts = "rows" if summaries_path is not None else "records"
+        write_netcdf(batchfile.pack(self.runs, self.index, f"granpipe runs: {title}", impacts=impacts), runs_path)
         if summaries_path is not None:
             write_netcdf(batchfile.pack(self.summaries, self.index, f"granpipe summaries: {title}"),
                          summaries_path)

@@ -27,6 +27,15 @@ run_meta              (run)           JSON: the run's global attributes (its
 :func:`unpack` gives back each run as the Dataset it was, values
 bit-for-bit. :func:`open_run` reads a run from a file by reference,
 ``path::name``, loading each batch file once (:func:`load_batch`).
+A batch packed with ``impacts="records"`` (a batch of runs that only
+studies reading their runs alone read, granpipe.batch) stores each run's
+per-period impact records (impact_count as the smallest integer type that
+holds it, the largest impact's phase and force) and not its per-impact rows:
+those variables (dim ``impact``) are absent from its runs, which say so in
+their attribute :data:`IMPACT_ROWS_ATTR`, as the file does in its own. The
+occupation study's 576 runs of 20,000 periods: 887 MB, 1.54 MB a run, with
+rows; 543 MB, 0.94 MB a run, with records (the rest is per-period energies).
+
 Checkpoints (:func:`save_checkpoint`) keep a job's finished runs while the
 job goes on, in a format that costs a millisecond, so a killed job loses
 only its unfinished runs.
@@ -142,6 +151,36 @@ def _derived(ds: xr.Dataset, inputs: Mapping) -> dict[str, np.ndarray]:
     return out
 
 
+IMPACT_STORAGE = ("rows", "records")
+"""How :func:`pack` stores a run's impacts: "rows", every impact (the per-period
+records remade from them on reading); "records", the per-period records alone."""
+IMPACT_ROWS_ATTR = "impact_rows"
+IMPACT_ROWS_NOTE = ("not stored: the batch file keeps the per-period impact records alone "
+                    "(granpipe.batchfile, impacts='records')")
+
+
+def _smallest_int(values: np.ndarray) -> np.ndarray:
+    """Integers in the smallest signed type that holds them (unpack restores the type)."""
+    if values.size == 0:
+        return values.astype(np.int8)
+    low, high = int(values.min()), int(values.max())
+    for kind in (np.int8, np.int16, np.int32):
+        info = np.iinfo(kind)
+        if info.min <= low and high <= info.max:
+            return values.astype(kind)
+    return values
+
+
+def _without_impact_rows(ds: xr.Dataset) -> tuple[xr.Dataset, None]:
+    """The run with its per-period records and without its per-impact rows (dim ``impact``)."""
+    rows = [name for name, var in ds.variables.items() if "impact" in var.dims]
+    if not rows:
+        return ds, None
+    kept = ds.drop_vars(rows)
+    kept.attrs = {**ds.attrs, IMPACT_ROWS_ATTR: f"{', '.join(sorted(rows))} {IMPACT_ROWS_NOTE}"}
+    return kept, None
+
+
 def _compact(ds: xr.Dataset) -> tuple[xr.Dataset, dict | None]:
     """The run without what its impacts determine, where remaking it gives the
     same bits (checked here), and what is needed to remake it."""
@@ -160,13 +199,16 @@ def _compact(ds: xr.Dataset) -> tuple[xr.Dataset, dict | None]:
 
 
 def pack(runs: Mapping[str, xr.Dataset], index: Mapping[str, Mapping[str, object]],
-         title: str) -> xr.Dataset:
+         title: str, impacts: str = "rows") -> xr.Dataset:
     """One dataset of the ``runs`` ({name: Dataset}), with ``index`` ({name:
-    {field: value}}, the same fields for every run) as coordinates along ``run``."""
+    {field: value}}, the same fields for every run) as coordinates along ``run``;
+    ``impacts``: how their impacts are stored (:data:`IMPACT_STORAGE`)."""
     names = list(runs)
     if not names:
         raise ValueError("a batch needs at least one run")
-    compact = [_compact(runs[name]) for name in names]
+    if impacts not in IMPACT_STORAGE:
+        raise ValueError(f"impacts = {impacts!r}: not one of {', '.join(IMPACT_STORAGE)}")
+    compact = [(_compact if impacts == "rows" else _without_impact_rows)(runs[name]) for name in names]
     members = [ds for ds, _ in compact]
     shared = _shared_dims(members)
     templates: dict[str, xr.Variable] = {}
@@ -202,6 +244,10 @@ def pack(runs: Mapping[str, xr.Dataset], index: Mapping[str, Mapping[str, object
                         "variables": sorted(ds.data_vars), "coords": sorted(ds.coords), "derived": derived},
                        sort_keys=True, allow_nan=True) for ds, derived in compact]
     variables[META] = xr.Variable((RUN_DIM,), np.array(meta, dtype=str), attrs=RUN_ATTRS[META])
+    file_attrs = {}
+    if impacts == "records":
+        file_attrs[IMPACT_ROWS_ATTR] = IMPACT_ROWS_NOTE
+        _narrow(variables, "impact_count")
     coords = {RUN_DIM: xr.Variable((RUN_DIM,), np.array(names, dtype=str), attrs=RUN_ATTRS[RUN_DIM])}
     fields = list(index[names[0]])
     for field in fields:
@@ -213,7 +259,28 @@ def pack(runs: Mapping[str, xr.Dataset], index: Mapping[str, Mapping[str, object
     return xr.Dataset(data, coords=coords, attrs={
         "Conventions": "CF-1.10", "granpipe_version": __version__, "title": title,
         "granpipe_batch": "runs in one dataset along 'run' (granpipe.batchfile)",
-        "ragged_dims": " ".join(ragged_dims)})
+        "ragged_dims": " ".join(ragged_dims), **file_attrs})
+
+
+STORED_AS = "granpipe_stored_as"
+"""Attribute of a batch variable kept in a narrower type: the run's own type, restored on reading."""
+
+
+def _narrow(variables: dict[str, xr.Variable], name: str) -> None:
+    var = variables.get(name)
+    if var is None or var.dtype.kind != "i":
+        return
+    narrow = _smallest_int(var.values)
+    if narrow.dtype != var.dtype:
+        variables[name] = xr.Variable(var.dims, narrow, attrs={**var.attrs, STORED_AS: var.dtype.str})
+
+
+def _restored(var: xr.Variable, values: np.ndarray) -> tuple[np.ndarray, dict]:
+    """Values in the run's own type and the variable's attributes without :data:`STORED_AS`."""
+    if STORED_AS not in var.attrs:
+        return values, var.attrs
+    attrs = {k: v for k, v in var.attrs.items() if k != STORED_AS}
+    return values.astype(np.dtype(str(var.attrs[STORED_AS]))), attrs
 
 
 def run_names(batch: xr.Dataset) -> list[str]:
@@ -249,14 +316,16 @@ def _unpack_at(batch: xr.Dataset, i: int, offsets: Mapping[str, np.ndarray],
     def piece(name: str) -> xr.Variable:
         var = batch.variables[name]
         if var.dims and var.dims[0] == RUN_DIM:
-            return xr.Variable(var.dims[1:], _plain_values(var.values[i]), attrs=var.attrs)
+            values, attrs = _restored(var, _plain_values(var.values[i]))
+            return xr.Variable(var.dims[1:], values, attrs=attrs)
         ragged = [d for d in var.dims if d in offsets]
         values = var.values
         if ragged:
             axis = var.dims.index(ragged[0])
             start, end = offsets[ragged[0]][i], offsets[ragged[0]][i + 1]
             values = values[(slice(None),) * axis + (slice(start, end),)]
-        return xr.Variable(var.dims, _plain_values(values), attrs=var.attrs)
+        values, attrs = _restored(var, _plain_values(values))
+        return xr.Variable(var.dims, values, attrs=attrs)
 
     data = {name: piece(name) for name in data_names}
     needed = {d for v in data.values() for d in v.dims}
@@ -293,14 +362,16 @@ class RunView(Mapping):
             raise KeyError(name)
         var = self._batch.variables[name]
         if var.dims and var.dims[0] == RUN_DIM:
-            return xr.Variable(var.dims[1:], _plain_values(var.values[self._i]), fastpath=True)
+            values, _ = _restored(var, _plain_values(var.values[self._i]))
+            return xr.Variable(var.dims[1:], values, fastpath=True)
         ragged = [d for d in var.dims if d in self._offsets]
         values = var.values
         if ragged:
             axis = var.dims.index(ragged[0])
             start, end = self._offsets[ragged[0]][self._i], self._offsets[ragged[0]][self._i + 1]
             values = values[(slice(None),) * axis + (slice(start, end),)]
-        return xr.Variable(var.dims, _plain_values(values), fastpath=True)
+        values, _ = _restored(var, _plain_values(values))
+        return xr.Variable(var.dims, values, fastpath=True)
 
     def __iter__(self):
         return iter(self._names)
@@ -478,7 +549,7 @@ def remove_checkpoints(folder: str | Path) -> None:
     shutil.rmtree(folder, ignore_errors=True)
 
 
-__all__ = ["RUN_DIM", "RunView", "load_batch", "load_checkpoints", "open_run", "open_run_views", "open_runs",
-           "pack", "reference", "run_views",
+__all__ = ["IMPACT_ROWS_ATTR", "IMPACT_STORAGE", "RUN_DIM", "RunView", "load_batch", "load_checkpoints",
+           "open_run", "open_run_views", "open_runs", "pack", "reference", "run_views",
            "remove_checkpoints", "run_names", "save_checkpoint", "select", "split_reference", "unpack",
            "unpack_all"]
