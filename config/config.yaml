@@ -57,9 +57,10 @@ replicas:
 states:
   min_state_periods: 100
 
-# How the occupation study's runs are read (granpipe.analysis.occupation):
-# blocks of 25 periods (its module docstring gives the evidence), the first
-# 200 periods left out as the start-up, a block bootstrap of 1000 draws.
+# How the runs of every study read for occupation are read
+# (granpipe.analysis.occupation): blocks of 25 periods (its module docstring
+# gives the evidence), the first 200 periods left out as the start-up, a
+# block bootstrap of 1000 draws.
 occupation:
   block_periods: 25
   skip_periods: 200
@@ -142,9 +143,12 @@ studies:
   # occupation of each level and its residence times need long runs. The
   # study's runs are its own simulations (a run length of their own), read as
   # blocks from the start (impacts recorded throughout; the first
-  # occupation.skip_periods left out). One setting for all N: N = 5 needs
-  # 4 x 20,000 periods; N = 2-4 switch far less, so their runs mostly bound
-  # the lifetime from below.
+  # occupation.skip_periods left out) into results/sweeps/occupation.nc
+  # (`occupation: true`; any study with a run length of its own may be read
+  # so, into results/sweeps/<study>.nc, as config/fig7_long.yaml's long runs
+  # on Fig. 7's grid are). One setting for all N: N = 5 needs 4 x 20,000
+  # periods; N = 2-4 switch far less, so their runs mostly bound the lifetime
+  # from below.
   occupation:
     grid:
       Gamma: [{from: 5, to: 40, step: 1}]
@@ -154,8 +158,11 @@ studies:
     replicas: 4
     periods: 20000
     transient_periods: 0
+    occupation: true
     observables:
       episodes: false
+  # Fig. 7's single runs; config/fig7_long.yaml adds long runs on this grid
+  # (study fig7_occupation, 0.5-0.6 CPU-hours), drawn beside them.
   fig7_phase_diagram_N:     # NRM / PRM / CRM over (N, Gamma), one grid per frequency
     grid:
       - Gamma: [{from: 1, to: 30, step: 1}]

@@ -61,6 +61,7 @@ studies:
     replicas: 2
     periods: 600
     transient_periods: 0
+    occupation: true
 
 occupation:
   block_periods: 25

@@ -277,6 +277,10 @@ TABLE: dict[str, Bad] = {
         None, None, "", "", (("studies", "coexistence", "continuation", "periods_per_step"), 3_000_000),
         ("studies.coexistence.continuation: a sweep's run (",
          "more than 0.5 of resources.continuation.mem_mb = 1000")),
+    # --- a study read for occupation needs long runs of its own (issue 22) ------------
+    "a study read for occupation without a run length": Bad(None, None, "", "", (("studies", "fig7_occupation"), {
+        "grid": {"Gamma": [16], "phi": [0.5], "N": [2], "f": [50]}, "occupation": True}),
+        ("studies.fig7_occupation.occupation", "needs a run length of its own")),
     "clip frames beyond the limit": Bad(None, None, "", "", (("animations",), {
         "states": {"study": "fig2_positions", "periods": [38, 40]},
         "switch": {"study": "coexistence", "periods_before": 20, "periods_after": 20,

@@ -168,21 +168,78 @@ def test_fig8_labels_of_neighbouring_settings_do_not_overlap():
     assert c[4] == fig8_accuracy_cost.LABEL_OFFSETS_PT[0]  # a lone label keeps the first place
 
 
-def test_fig7_shows_the_long_run_occupation_beside_the_replicas(diagram):
+def long_runs_of(diagram_shares: dict, runs=2, periods=5000, n_grains=3, f=50.0):
+    """An occupation Dataset as granpipe.analysis.occupation writes it, made by hand: at
+    each Gamma the shares of levels 0..N (what is left, unresolved)."""
+    import xarray as xr
+
+    gammas = sorted(diagram_shares)
+    share = np.array([diagram_shares[g] for g in gammas])[:, None, None, None, :]
+    one = np.ones((len(gammas), 1, 1, 1))
+    coords = {"Gamma": gammas, "phi": [0.5], "N": [n_grains], "f": [f], "level": np.arange(n_grains + 1)}
+    dims = ("Gamma", "phi", "N", "f")
+    return xr.Dataset({"occupation": (dims + ("level",), share), "runs": (dims, runs * one),
+                       "run_periods": (dims, periods * one),
+                       "switch_rate": (dims, np.array([0.0, 1.5, 0.25])[:, None, None, None]),
+                       "no_switch": (dims, np.array([1.0, 0.0, 0.0])[:, None, None, None])}, coords)
+
+
+LONG_RUNS = {16.0: [0.7, 0.2, 0.1, 0.0],      # level 0 (NRM) 70 % of the time
+             20.0: [0.0, 0.3, 0.45, 0.15],    # level 2 (PRM) half of the resolved 90 %
+             24.0: [0.0, 0.0, 0.6, 0.4]}      # level 2 (PRM), where every replica ends in CRM
+"""Long runs of N = 3 at 50 Hz beside the replicas of ``diagram``."""
+
+
+def test_fig7_shows_the_most_occupied_level_faded_by_its_share_beside_the_replicas(diagram):
+    from matplotlib.collections import PatchCollection
+
+    from granpipe.figures.phase_cells import faded
+
+    occ = long_runs_of(LONG_RUNS)
+    a = fig7_phase_diagram_N.occupation_arrays(occ, 0.5, 50.0)
+    np.testing.assert_array_equal(a["level"], [[0, 2, 2]])
+    np.testing.assert_array_equal(a["index"], [[0, 1, 1]])
+    np.testing.assert_allclose(a["share"], [[0.7, 0.5, 0.6]])
+    np.testing.assert_allclose(a["resonant"], [[0.3, 1.0, 1.0]])
+    np.testing.assert_allclose(a["complete"], [[0.0, 0.15 / 0.9, 0.4]])
+    fig = fig7_phase_diagram_N.plot(diagram, occupation=occ)
+    titles = [ax.get_title() for ax in fig.axes]
+    assert titles == ["f = 25 Hz: replicas at the run's end", "f = 25 Hz: long-run occupation",
+                      "f = 50 Hz: replicas at the run's end",
+                      "f = 50 Hz: most occupied level, 2 runs of 5000 periods"]
+    assert fig.axes[1].texts[0].get_text() == "no long runs at this frequency"
+    beside = fig.axes[3]
+    assert [t.get_text() for t in beside.texts] == ["0", "2", "2"]
+    cells = next(c for c in beside.collections if isinstance(c, PatchCollection))
+    colours = fig7_phase_diagram_N.COLOURS
+    expected = [faded(colours[0], 0.7), faded(colours[1], 0.5), faded(colours[1], 0.6)]
+    np.testing.assert_allclose(cells.get_facecolors()[:, :3], expected)
+    # the time share of any resonance crosses 1/2 between Gamma 16 and 20; complete resonance never
+    segments = [s for c in beside.collections if hasattr(c, "get_segments") for s in c.get_segments()]
+    assert sorted(round(s[0][1], 6) for s in segments) == [18.0]
+    assert beside.get_ylim() == pytest.approx((14.0, 26.0))
+
+
+def test_fig7_long_run_view_from_an_occupation_dataset_of_hopping_runs(diagram):
+    """occupation_dataset's own output (synthetic hopping): each cell the argmax level."""
     from test_occupation import synthetic_occupation
 
     occ = synthetic_occupation(ns=(3, 5), gammas=(17.0, 21.0, 25.0))
     a = fig7_phase_diagram_N.occupation_arrays(occ, 0.5, 50.0)
     share = occ["occupation"].sel(phi=0.5, f=50.0, N=5, Gamma=21.0).values
-    complete = share[5] / np.nansum(share)
-    disordered = share[0] / np.nansum(share)
-    assert a["complete"][1, 1] == pytest.approx(complete)
-    assert a["resonant"][1, 1] == pytest.approx(1.0 - disordered)
-    p = [disordered, 1.0 - disordered - complete, complete]
-    assert a["index"][1, 1] == int(np.argmax(p)) and a["probability"][1, 1] == pytest.approx(max(p))
+    top = int(np.nanargmax(share))
+    assert a["level"][1, 1] == top and a["share"][1, 1] == pytest.approx(share[top] / np.nansum(share))
+    assert a["complete"][1, 1] == pytest.approx(share[5] / np.nansum(share))
     fig = fig7_phase_diagram_N.plot(diagram, occupation=occ)
-    titles = [ax.get_title() for ax in fig.axes]
-    assert titles == ["f = 25 Hz: replicas at the run's end", "f = 25 Hz: long-run occupation",
-                      "f = 50 Hz: replicas at the run's end", "f = 50 Hz: long-run occupation"]
-    assert fig.axes[1].texts[0].get_text() == "no long runs at this frequency"
     assert fig.axes[3].get_ylim() == pytest.approx((15.0, 27.0))
+
+
+def test_fig7_caption_states_the_long_runs_numbers(diagram):
+    from granpipe.report import fig7_numbers
+
+    text = fig7_numbers(diagram, long_runs_of(LONG_RUNS))
+    assert text.startswith(fig7_numbers(diagram))
+    assert ("f = 50 Hz, 3 points, 2 runs of 5000 periods a point: the most occupied level holds 60 % of the "
+            "time at the median point, under half at 0 points (least: N = 3, Gamma 20, n = 2 with 50 %); "
+            "its mode is not the replicas' most probable one at 1 of 3 points; up to 1.5 switches per 1000 "
+            "periods (N = 3, Gamma 20); no switch at 1 point") in text

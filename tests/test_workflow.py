@@ -57,7 +57,7 @@ TINY = {
                                          "energy_window": [3, 4], "seeds": True}},
         # long runs of their own length: 8 periods, read as blocks of 2 after 2 skipped
         "occupation": {"grid": {"Gamma": [20], "phi": [0.5], "N": [2], "f": [50]}, "replicas": 2,
-                       "periods": 8, "transient_periods": 0},
+                       "periods": 8, "transient_periods": 0, "occupation": True},
     },
     "occupation": {"block_periods": 2, "skip_periods": 2, "bootstrap_draws": 20, "seed": 3},
     # the CI smoke ladder (a few seconds), as config/smoke.yaml has it
@@ -294,7 +294,7 @@ def test_a_longer_continuation_step_reruns_the_sweeps_only(done):
                      figure_job("fig9_hysteresis"): 1, ("caption", "figure=fig5_energy"): 1,
                      ("caption", "figure=fig9_hysteresis"): 1})
     # the step is occupation.nc's continuation_dwell_periods, Fig. 11's dashed line: not its runs
-    expected.update({("aggregate_occupation", ""): 1, figure_job("fig10_occupation"): 1,
+    expected.update({("aggregate_occupation", "study=occupation"): 1, figure_job("fig10_occupation"): 1,
                      figure_job("fig11_residence"): 1, ("caption", "figure=fig10_occupation"): 1,
                      ("caption", "figure=fig11_residence"): 1})
     assert done.planned() == expected
@@ -311,7 +311,7 @@ def test_the_occupation_study_is_batches_of_its_own_aggregate_and_two_figures(do
     quote it (those of Figs. 5 and 9 set their points and steps against the long runs)."""
     done.write_config(with_change(TINY, lambda c: c["studies"]["occupation"].update(replicas=3)))
     assert done.planned() == Counter({
-        ("simulate", batch(OCCUPATION_SCAN, 20)): 1, ("aggregate_occupation", ""): 1,
+        ("simulate", batch(OCCUPATION_SCAN, 20)): 1, ("aggregate_occupation", "study=occupation"): 1,
         **{figure_job(figure): 1 for figure in OCCUPATION_CAPTIONS},   # a figure includes its caption's numbers
         **{("caption", f"figure={figure}"): 1 for figure in OCCUPATION_CAPTIONS}})
 
@@ -321,14 +321,15 @@ def test_the_smoke_config_plans_the_occupation_study(tmp_path):
     work = Workflow.create(tmp_path, merged_config("config.yaml", "smoke.yaml"))
     planned = work.planned()
     assert planned[("simulate", "scan=f50_N3_phi0.5_p600t0, bin=b001")] == 1
-    for job in (("aggregate_occupation", ""), figure_job("fig10_occupation"), figure_job("fig11_residence"),
-                ("caption", "figure=fig10_occupation"), ("caption", "figure=fig11_residence")):
+    for job in (("aggregate_occupation", "study=occupation"), figure_job("fig10_occupation"),
+                figure_job("fig11_residence"), ("caption", "figure=fig10_occupation"),
+                ("caption", "figure=fig11_residence")):
         assert planned[job] == 1, job
 
 
 def test_occupation_block_settings_rerun_only_the_occupation_analysis(done):
     done.write_config(with_change(TINY, lambda c: c["occupation"].update(block_periods=3)))
-    assert set(done.planned()) == {("aggregate_occupation", ""),
+    assert set(done.planned()) == {("aggregate_occupation", "study=occupation"),
                                    *(figure_job(figure) for figure in OCCUPATION_CAPTIONS),
                                    *(("caption", f"figure={figure}") for figure in OCCUPATION_CAPTIONS)}
 
@@ -339,6 +340,67 @@ def test_occupation_runs_too_short_for_a_block_are_one_clean_error(tiny):
     assert proc.returncode != 0 and "Traceback" not in proc.stderr
     assert ("Error in the workflow config: studies.occupation.periods = 3: needs at least "
             "occupation.skip_periods + occupation.block_periods = 4") in proc.stderr
+
+
+FIG7_LONG_SCANS = ("f25_N1_phi0.5_p8t0", "f50_N1_phi0.5_p8t0")
+TINY_FIG7_LONG = with_change(TINY, lambda c: c["studies"].update(fig7_occupation={
+    "grid": {"Gamma": [20], "phi": [0.5], "N": [1], "f": [25, 50]}, "replicas": 2, "periods": 8,
+    "transient_periods": 0, "occupation": True}))
+"""TINY with long runs on part of Fig. 7's grid, read for occupation (as config/fig7_long.yaml)."""
+
+
+def test_long_runs_on_fig7_s_grid_are_a_dataset_of_their_own_that_fig7_draws(tmp_path):
+    """A real run of Fig. 7 with the fig7_occupation study: its 4 runs (N = 1 at both
+    frequencies, 2 replicas) read as levels into results/sweeps/fig7_occupation.nc, not
+    into occupation.nc; Fig. 7 drawn with the long-run panels beside the replicas' (the
+    figure wider) and its caption quoting them; without the study, Fig. 7 is the replicas' alone."""
+    work = Workflow.create(tmp_path, TINY_FIG7_LONG)
+    work.snakemake("results/figures/fig7_phase_diagram_N.png", cores=2)
+    occ = open_dataset(work.root / "results" / "sweeps" / "fig7_occupation.nc")
+    assert {d: occ.sizes[d] for d in ("Gamma", "phi", "N", "f", "level")} == {
+        "Gamma": 1, "phi": 1, "N": 1, "f": 2, "level": 2}
+    assert occ["runs"].values.ravel().tolist() == [2, 2] and occ.attrs["block_periods"] == 2
+    assert (occ["analysed_periods"].values == 2 * (8 - 2)).all()
+    assert not (work.root / "results" / "sweeps" / "occupation.nc").exists()
+    assert (work.root / "results" / "logs" / "aggregate_occupation" / "fig7_occupation.log").exists()
+    for scan in FIG7_LONG_SCANS:
+        assert list(open_dataset(work.root / "results" / "runs" / scan / "b020.nc")["run"].values) == [
+            "G20_r0", "G20_r1"]
+    caption = (work.root / "results" / "captions" / "fig7_phase_diagram_N.rst").read_text()
+    assert "The long runs beside them" in caption and "f = 25 Hz, 1 point, 2 runs of 8 periods a point" in caption
+    with_runs = png_width(work.root / "results" / "figures" / "fig7_phase_diagram_N.png")
+    work.write_config(TINY)
+    work.snakemake("results/figures/fig7_phase_diagram_N.png", cores=2)
+    # twice the panels, though not twice the pixels: the figure is cut to its contents,
+    # and the replicas' view alone is as wide as its title
+    assert png_width(work.root / "results" / "figures" / "fig7_phase_diagram_N.png") < 0.9 * with_runs
+    assert "The long runs" not in (work.root / "results" / "captions" / "fig7_phase_diagram_N.rst").read_text()
+
+
+def png_width(path: Path) -> int:
+    """Pixels across, from the PNG's header (IHDR)."""
+    return int.from_bytes(path.read_bytes()[16:20], "big")
+
+
+def test_adding_long_runs_on_fig7_s_grid_reruns_only_fig7_s_parts(done):
+    """The overlay on a finished study: its own batches, their dataset, Fig. 7 and its caption."""
+    done.write_config(TINY_FIG7_LONG)
+    assert done.planned() == Counter({
+        **{("simulate", batch(scan, 20)): 1 for scan in FIG7_LONG_SCANS},
+        ("aggregate_occupation", "study=fig7_occupation"): 1, figure_job("fig7_phase_diagram_N"): 1,
+        ("caption", "figure=fig7_phase_diagram_N"): 1})
+
+
+def test_with_long_runs_on_fig7_s_grid_restyling_fig7_reruns_only_fig7(tmp_path):
+    work = Workflow.create(tmp_path, TINY_FIG7_LONG)
+    planned = work.planned()
+    assert planned[("aggregate_occupation", "study=fig7_occupation")] == 1
+    assert planned[("aggregate_occupation", "study=occupation")] == 1
+    assert all(planned[("simulate", batch(scan, 20))] == 1 for scan in FIG7_LONG_SCANS)
+    work.mark_done()
+    module = work.root / "src" / "granpipe" / "figures" / "fig7_phase_diagram_N.py"
+    module.write_text(module.read_text() + "\nMARKER_SIZE = 3\n")
+    assert work.planned() == Counter({figure_job("fig7_phase_diagram_N"): 1})
 
 
 def test_restyling_a_figure_reruns_only_that_figure(done):

@@ -229,6 +229,63 @@ def test_occupation_runs_shorter_than_a_block_after_the_skip_are_refused():
         Plan.from_config(config)
 
 
+FIG7_LONG = {"grid": {"Gamma": [16, 24], "phi": [0.5], "N": [1, 2], "f": [25, 50]}, "replicas": 2,
+             "periods": 600, "transient_periods": 0, "occupation": True}
+"""Long runs on the smoke config's Fig. 7 grid, read for occupation (as config/fig7_long.yaml)."""
+
+
+def test_any_study_marked_for_occupation_gets_its_own_dataset_and_fig7_reads_it():
+    config = merged_config("config.yaml", "smoke.yaml")
+    config["studies"]["fig7_occupation"] = FIG7_LONG
+    plan = Plan.from_config(config)
+    assert set(plan.occupation_studies) == {"occupation", "fig7_occupation"}
+    assert {"results/sweeps/occupation.nc", "results/sweeps/fig7_occupation.nc"} <= set(plan.targets())
+    assert plan.figure_inputs("fig7_phase_diagram_N") == {
+        "states": "results/sweeps/fig7_phase_diagram_N_states.nc", "occupation": "results/sweeps/fig7_occupation.nc"}
+    assert plan.caption_datasets("fig7_phase_diagram_N")[-1] == "results/sweeps/fig7_occupation.nc"
+    assert plan.study_replica_files("runs", "fig7_occupation")[:2] == [
+        "results/runs/f25_N1_phi0.5_p600t0/b001.nc::G16_r0", "results/runs/f25_N1_phi0.5_p600t0/b001.nc::G16_r1"]
+    without = Plan.from_config(merged_config("config.yaml", "smoke.yaml"))
+    assert without.occupation_studies == ("occupation",)
+    assert without.figure_inputs("fig7_phase_diagram_N") == {"states": "results/sweeps/fig7_phase_diagram_N_states.nc"}
+    assert without.caption_datasets("fig7_phase_diagram_N") == ["results/sweeps/fig7_phase_diagram_N_states.nc"]
+
+
+def _with_study(name, study):
+    def change(config):
+        config["studies"][name] = study
+    return change
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda c: c["studies"]["occupation"].update(occupation=False),
+     "studies.occupation.occupation: must be true: fig5_energy, fig9_hysteresis, fig10_occupation, "
+     "fig11_residence read its runs as levels (results/sweeps/occupation.nc)"),
+    (_with_study("fig7_occupation", {**FIG7_LONG, "occupation": False}),
+     "studies.fig7_occupation.occupation: must be true: fig7_phase_diagram_N reads its runs as levels "
+     "(results/sweeps/fig7_occupation.nc)"),
+    (_with_study("fig7_occupation", {"grid": FIG7_LONG["grid"], "occupation": True}),
+     "studies.fig7_occupation.occupation: a study read for occupation needs a run length of its own "
+     "(studies.fig7_occupation.periods and transient_periods), so that its long runs are simulations apart "
+     "from the other studies' points"),
+    (lambda c: c["studies"]["fig3_phase"].update(periods=600, transient_periods=0, occupation=True),
+     "studies.fig3_phase.occupation: fig3_phase is aggregated as a sweep (results/sweeps/fig3_phase.nc); "
+     "read long runs for occupation in a study of their own"),
+    (lambda c: c["studies"]["coexistence"].update(occupation=True),
+     "studies.coexistence.occupation: coexistence has its states tabulated "
+     "(results/sweeps/coexistence_states.nc); read long runs for occupation in a study of their own"),
+    (_with_study("fig7_occupation", {**FIG7_LONG, "periods": 200}),
+     "studies.fig7_occupation.periods = 200: needs at least occupation.skip_periods + "
+     "occupation.block_periods = 225, so that a run holds one block to read"),
+])
+def test_a_bad_occupation_study_is_refused_by_name(change, message):
+    config = merged_config("config.yaml", "smoke.yaml")
+    change(config)
+    with pytest.raises(ConfigError) as err:
+        Plan.from_config(config)
+    assert str(err.value) == message
+
+
 # --- every run's memory against its job's -------------------------------------------
 
 def _estimate_bytes(scene: dict, first_period: int = 0) -> int:
@@ -340,6 +397,10 @@ def test_the_configs_pass_the_schema():
      "studies.occupation: 'transient_periods' is a dependency of 'periods'"),
     (lambda c: c["occupation"].update(block_periods=0),
      "occupation.block_periods: 0 is less than the minimum of 1"),
+    (lambda c: c["studies"]["occupation"].update(occupation="yes"),
+     "studies.occupation.occupation: 'yes' is not of type 'boolean'"),
+    (lambda c: c["studies"].update(fig7_occupaton=c["studies"]["occupation"]),
+     "studies: Additional properties are not allowed ('fig7_occupaton' was unexpected)"),
     (lambda c: c.update(limits={"points_per_study": 0}),
      "limits.points_per_study: 0 is less than the minimum of 1"),
 ])

@@ -18,6 +18,9 @@ fig4_collisions   contact durations measured and in closed form          the run
 fig5_energy       the master equation's agreement, per point and state;  fig5 sweep, coexistence states,
                   the paper's n against the long runs' levels            results/sweeps/occupation.nc
 fig6, fig7        points, modes found, coexistence, unresolved starts    the study's state table
+fig7 (long runs)  per f: the most occupied level's share of the time,    results/sweeps/
+                  where it holds under half, where its mode is not the   fig7_occupation.nc, where
+                  replicas', switch rates, points without a switch       the config has the study
 fig8_accuracy     each setting's errors and cost                         results/accuracy/...nc
 fig9_hysteresis   the sweeps' modes in order, coexistence ranges,        coexistence states
                   mode I, where the paper's start is in a minority;      (granpipe.analysis.answer),
@@ -49,7 +52,9 @@ import xarray as xr
 
 from granpipe import run_states
 from granpipe.analysis import answer
+from granpipe.analysis.modes import MODES, mode_name as mode_of
 from granpipe.analysis.phase import WALLS
+from granpipe.analysis.states import mode_probabilities
 from granpipe.analysis.sweep import final_state_view
 from granpipe.tempfiles import atomic
 from granpipe.wording import plural
@@ -441,8 +446,56 @@ def fig6_numbers(states: xr.Dataset) -> str:
     return phase_diagram_numbers(states, "phi")
 
 
-def fig7_numbers(states: xr.Dataset) -> str:
-    return phase_diagram_numbers(states, "f")
+def fig7_numbers(states: xr.Dataset, occ: xr.Dataset | None = None) -> str:
+    """The replicas' points and modes per frequency; with the long runs on the same grid
+    (the ``fig7_occupation`` study), what their most occupied levels say beside them."""
+    text = phase_diagram_numbers(states, "f")
+    if occ is None:
+        return text
+    # a paragraph of its own: text right after a bullet list breaks the rst
+    return (text + "\nThe long runs beside them (granpipe.analysis.occupation; shares of the time in a "
+            "level, unresolved time left out):\n\n" + bullets(long_run_lines(states, occ)))
+
+
+def long_run_lines(states: xr.Dataset, occ: xr.Dataset) -> list[str]:
+    """Per frequency: how much of the time the most occupied level holds, where it holds
+    under half, where its mode is not the replicas' most probable one, and the switches."""
+    lines = []
+    phi = float(occ["phi"].values[0])
+    for f in occ["f"].values:
+        one = occ.sel(phi=phi, f=f).transpose("N", "Gamma", ...)
+        share = one["occupation"].values
+        resolved = np.nansum(share, axis=-1)
+        have = np.isfinite(one["runs"].values) & (resolved > 0)
+        if not have.any():
+            continue
+        share = share / np.where(have, resolved, 1.0)[..., None]
+        top = np.argmax(np.nan_to_num(share, nan=-1.0), axis=-1)
+        top_share = np.take_along_axis(share, top[..., None], axis=-1)[..., 0]
+        sizes, gammas = one["N"].values.astype(int), one["Gamma"].values
+        cells = list(zip(*np.nonzero(have)))
+        least = min(cells, key=lambda c: top_share[c])
+        text = (f"f = {float(f):g} Hz, {plural(len(cells), 'point')}, "
+                f"{plural(int(np.nanmax(one['runs'].values)), 'run')} of "
+                f"{int(np.nanmax(one['run_periods'].values))} periods a point: the most occupied level holds "
+                f"{100 * float(np.median(top_share[have])):.0f} % of the time at the median point, under half "
+                f"at {plural(int((top_share[have] < 0.5).sum()), 'point')} (least: N = {sizes[least[0]]}, "
+                f"Gamma {gammas[least[1]]:g}, n = {top[least]} with {100 * top_share[least]:.0f} %)")
+        if phi in states["phi"].values and f in states["f"].values:
+            replicas = mode_probabilities(states).sel(phi=phi, f=f).reindex(N=sizes, Gamma=gammas)
+            replicas = replicas.transpose("N", "Gamma", "mode").values
+            compared = [c for c in cells if np.isfinite(replicas[c]).all()]
+            differ = sum(MODES.index(mode_of(int(top[c]), int(sizes[c[0]]))) != int(np.argmax(replicas[c]))
+                         for c in compared)
+            text += (f"; its mode is not the replicas' most probable one at {differ} of "
+                     f"{plural(len(compared), 'point')}")
+        rate = np.where(have, one["switch_rate"].values, np.nan)
+        fastest = np.unravel_index(np.nanargmax(rate), rate.shape)
+        quiet = int(np.nansum(np.where(have, one["no_switch"].values, 0.0)))
+        text += (f"; up to {number(rate[fastest], 2)} switches per 1000 periods (N = {sizes[fastest[0]]}, "
+                 f"Gamma {gammas[fastest[1]]:g}); no switch at {plural(quiet, 'point')}")
+        lines.append(text)
+    return lines
 
 
 FIGURE_NUMBERS: dict[str, Callable[..., str]] = {

@@ -78,17 +78,20 @@ rule fit_phase:
         "../scripts/fit_phase.py"
 
 
-# The occupation study's long runs read as levels and spans: the time in each
-# level, residence times, switches (granpipe.analysis.occupation).
+# Each study read for occupation (`occupation: true`): its long runs read as
+# levels and spans, the time in each level, residence times, switches
+# (granpipe.analysis.occupation), in results/sweeps/<study>.nc.
 rule aggregate_occupation:
     input:
-        checked(lambda wildcards: study_batches("runs", OCCUPATION_STUDY)),
+        checked(lambda wildcards: study_batches("runs", wildcards.study)),
     output:
-        "results/sweeps/occupation.nc",
+        "results/sweeps/{study}.nc",
     log:
-        "results/logs/aggregate_occupation.log",
+        "results/logs/aggregate_occupation/{study}.log",
     benchmark:
-        "results/benchmarks/aggregate_occupation.tsv"
+        "results/benchmarks/aggregate_occupation/{study}.tsv"
+    wildcard_constraints:
+        study="|".join(PLAN.occupation_studies),
     conda:
         "../envs/granpipe.yaml"
     threads: 1
@@ -96,7 +99,7 @@ rule aggregate_occupation:
         runtime=rule_resources("aggregate")["runtime"],
         mem_mb=rule_resources("aggregate")["mem_mb"],
     params:
-        runs=lambda wildcards: PLAN.study_replica_files("runs", OCCUPATION_STUDY),
+        runs=lambda wildcards: PLAN.study_replica_files("runs", wildcards.study),
         settings=config["occupation"],
         continuation_dwell_periods=continuation_dwell_periods(),
         sources=SOURCES["analysis"],

@@ -12,7 +12,6 @@ from granpipe.workflow.canonical import canonicalise
 from granpipe.workflow import (
     DIRECTIONS,
     FIGURES,
-    OCCUPATION_STUDY,
     STATES_STUDIES,
     SWEEP_STUDIES,
     ConfigError,

@@ -88,6 +88,14 @@ $defs:
           scene.integration.transient_periods; needs periods
         type: integer
         minimum: 0
+      occupation:
+        description: >-
+          read this study's runs as levels (granpipe.analysis.occupation, with
+          the config's occupation settings) into results/sweeps/<study>.nc: the
+          time in each level, residence times, switches; needs periods and
+          transient_periods, and a study with no other role (checked by
+          granpipe.workflow.plan.check_occupation_studies); default false
+        type: boolean
       observables:
         description: what this study's points record on top of scene.observables
         type: object
@@ -159,7 +167,8 @@ properties:
       min_state_periods: {type: integer, minimum: 1, description: "shortest final state [periods]"}
   occupation:
     description: >-
-      how the occupation study's runs are read as levels and spans
+      how the runs of every study read for occupation (a study's occupation:
+      true) are read as levels and spans
       (granpipe.analysis.occupation.detect_states and occupation_dataset)
     type: object
     additionalProperties: false
@@ -183,6 +192,11 @@ properties:
     properties:
       coexistence: {$ref: "#/$defs/study", description: "the states behind Figs. 5 and 9"}
       occupation: {$ref: "#/$defs/study", description: "long runs behind Figs. 10 and 11"}
+      fig7_occupation:
+        $ref: "#/$defs/study"
+        description: >-
+          optional (config/fig7_long.yaml): long runs on Fig. 7's grid, read as
+          levels; Fig. 7 draws their most occupied level beside its replicas
       fig2_positions: {$ref: "#/$defs/study"}
       fig3_phase: {$ref: "#/$defs/study"}
       fig4_collisions: {$ref: "#/$defs/study"}

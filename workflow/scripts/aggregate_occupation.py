@@ -1,4 +1,4 @@
-"""Read the occupation study's long runs as levels: results/sweeps/occupation.nc."""
+"""Read a study's long runs as levels (`occupation: true`): results/sweeps/<study>.nc."""
 
 from granpipe.analysis.occupation import occupation_from_references
 from granpipe.datasets import write_netcdf

@@ -19,8 +19,8 @@ xarray nor numba.
 from granpipe.workflow.config import POINTS_PER_STUDY_LIMIT, ConfigError, validate_schema
 from granpipe.workflow.integrity import damaged_files
 from granpipe.workflow.figures import FIGURES
-from granpipe.workflow.plan import DIRECTIONS, OCCUPATION_STUDY, STATES_STUDIES, SWEEP_STUDIES, Plan, Point, checkpoint_folder
+from granpipe.workflow.plan import DIRECTIONS, STATES_STUDIES, SWEEP_STUDIES, Plan, Point, checkpoint_folder
 from granpipe.workflow.sources import figure_hash, stage_hashes
 
-__all__ = ["ConfigError", "DIRECTIONS", "FIGURES", "OCCUPATION_STUDY", "POINTS_PER_STUDY_LIMIT", "Plan", "Point", "STATES_STUDIES", "SWEEP_STUDIES",
+__all__ = ["ConfigError", "DIRECTIONS", "FIGURES", "POINTS_PER_STUDY_LIMIT", "Plan", "Point", "STATES_STUDIES", "SWEEP_STUDIES",
            "checkpoint_folder", "damaged_files", "figure_hash", "stage_hashes", "validate_schema"]

@@ -17,7 +17,12 @@ results/figures/<figure>.pdf, .png    the figure
 A figure reads datasets whole (named inputs of its job) and, for Figs. 2 and
 4, the runs of its own study (the study of the figure's name) one by one
 from their batch files. A caption quotes datasets, or its study's runs of
-one stage, named by the stage (``summaries``).
+one stage, named by the stage (``summaries``). A figure may also read a
+study that only some configs have, read as levels (``occupation: true``,
+results/sweeps/<study>.nc): Fig. 7 draws the long runs of
+config/fig7_long.yaml's ``fig7_occupation`` beside its replicas when the
+config has that study, and its caption quotes them; without it, Fig. 7 is its
+replicas alone.
 """
 
 from __future__ import annotations
@@ -34,6 +39,9 @@ class Figure:
     """The stages (``runs``, ``summaries``) of its study that it reads run by run."""
     caption: tuple[str, ...] = ()
     """What the caption's numbers take, in order: dataset files, or a stage of its study's runs."""
+    occupation: Mapping[str, str] = field(default_factory=dict)
+    """Input name -> a study read as levels whose dataset (results/sweeps/<study>.nc) the figure
+    draws, and its caption's numbers take after the others, where the config has that study."""
 
 
 FIGURES: dict[str, Figure] = {
@@ -47,7 +55,8 @@ FIGURES: dict[str, Figure] = {
     "fig6_phase_diagram_phi": Figure({"states": "results/sweeps/fig6_phase_diagram_phi_states.nc"},
                                      caption=("results/sweeps/fig6_phase_diagram_phi_states.nc",)),
     "fig7_phase_diagram_N": Figure({"states": "results/sweeps/fig7_phase_diagram_N_states.nc"},
-                                   caption=("results/sweeps/fig7_phase_diagram_N_states.nc",)),
+                                   caption=("results/sweeps/fig7_phase_diagram_N_states.nc",),
+                                   occupation={"occupation": "fig7_occupation"}),
     "fig8_accuracy_cost": Figure({"ladder": "results/accuracy/fig8_accuracy_cost.nc"},
                                  caption=("results/accuracy/fig8_accuracy_cost.nc",)),
     "fig9_hysteresis": Figure({"states": "results/sweeps/coexistence_states.nc"},

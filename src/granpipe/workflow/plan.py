@@ -14,7 +14,9 @@ protocol, replicas r > 0 from seeded random starts (granpipe.starts). A study
 that sets ``periods`` and ``transient_periods`` (the occupation study's long
 runs) has points of its own length (:attr:`Point.length`), simulated apart
 from the same (Gamma, phi, N, f) of other studies, in scans named
-``..._p<periods>t<transient>``. A study
+``..._p<periods>t<transient>``. Such a study marked ``occupation: true`` has
+its runs read as levels (granpipe.analysis.occupation) into
+results/sweeps/<study>.nc (:func:`check_occupation_studies`). A study
 with a ``continuation`` also sweeps each of its scans along Gamma, one job per
 scan and direction (:class:`Sweep`): each step continues from the previous
 one's final state, and with ``seeds`` every state that the replicas found at
@@ -36,7 +38,7 @@ results/sweeps/<study>.nc                            replica 0 of a study's
                                                      points on the grid
 results/sweeps/<study>_states.nc                     the states of a study's
                                                      replicas and sweeps
-results/sweeps/occupation.nc                         the occupation study's
+results/sweeps/<study>.nc                            a study read for occupation:
                                                      levels, residence times
 results/figures/<figure>.pdf, .png                   the figures
 ===================================================  =========================
@@ -58,8 +60,6 @@ SWEEP_STUDIES = ("fig3_phase", "fig5_energy")
 """Studies aggregated into a sweep of the paper's protocol (results/sweeps/<study>.nc)."""
 STATES_STUDIES = ("coexistence", "fig6_phase_diagram_phi", "fig7_phase_diagram_N")
 """Studies whose states are tabulated (results/sweeps/<study>_states.nc)."""
-OCCUPATION_STUDY = "occupation"
-"""The study of long runs read as levels (results/sweeps/occupation.nc, Figs. 10-11)."""
 STAGES = ("runs", "summaries")
 """The per-batch stages: one file per batch, its runs along ``run``."""
 REFERENCE_SEPARATOR = "::"
@@ -201,21 +201,64 @@ def batch_file(stage: str, scan: str, bin: str) -> str:
     return f"results/{stage}/{scan}/{bin}.nc"
 
 
+def occupation_file(study: str) -> str:
+    """A study's runs read as levels (the aggregate_occupation rule)."""
+    return f"results/sweeps/{study}.nc"
+
+
 def checkpoint_folder(output: str) -> str:
     """Where the job making ``output`` (a results/ file) keeps its finished runs."""
     return "results/checkpoints/" + output.removeprefix("results/").removesuffix(".nc")
 
 
-def check_occupation_runs(config: Mapping) -> None:
-    """The occupation study's runs must hold a block after the skipped start-up."""
-    study = config["studies"][OCCUPATION_STUDY]
-    periods = study.get("periods", config["scene"]["integration"]["periods"])
+def other_roles() -> dict[str, str]:
+    """Study -> what the workflow already makes of it: such a study is not read for occupation."""
+    roles = {name: f"is aggregated as a sweep (results/sweeps/{name}.nc)" for name in SWEEP_STUDIES}
+    roles.update({name: f"has its states tabulated (results/sweeps/{name}_states.nc)" for name in STATES_STUDIES})
+    roles.update({name: "is read run by run by its figure" for name, figure in FIGURES.items() if figure.run_stages})
+    return roles
+
+
+def occupation_readers(studies: Sequence[str]) -> dict[str, list[str]]:
+    """Study -> the figures whose plot or caption reads its occupation dataset."""
+    readers: dict[str, list[str]] = {}
+    for figure, table in FIGURES.items():
+        files = {*table.datasets.values(), *table.caption}
+        for study in studies:
+            if occupation_file(study) in files or study in table.occupation.values():
+                readers.setdefault(study, []).append(figure)
+    return readers
+
+
+def check_occupation_studies(config: Mapping) -> tuple[str, ...]:
+    """The studies read for occupation (``occupation: true``), each into
+    results/sweeps/<study>.nc; refused unless each has a run length of its own
+    that holds a block after the skipped start-up and no other role, and unless
+    every study that a figure reads as levels is one (the occupation study among them)."""
+    studies = config["studies"]
+    names = tuple(name for name, study in studies.items() if study.get("occupation", False))
+    roles = other_roles()
+    for study, figures in occupation_readers([s for s in studies if s not in roles]).items():
+        if study not in names:
+            raise ConfigError(f"studies.{study}.occupation: must be true: {', '.join(figures)} "
+                              f"{'read' if len(figures) > 1 else 'reads'} its runs as levels "
+                              f"({occupation_file(study)})")
     settings = config["occupation"]
     needed = settings["skip_periods"] + settings["block_periods"]
-    if periods < needed:
-        raise ConfigError(f"studies.{OCCUPATION_STUDY}.periods = {periods}: needs at least "
-                          f"occupation.skip_periods + occupation.block_periods = {needed}, "
-                          "so that a run holds one block to read")
+    for name in names:
+        where = key("studies", name)
+        if name in roles:
+            raise ConfigError(f"{where}.occupation: {name} {roles[name]}; read long runs for occupation in a "
+                              "study of their own")
+        if "periods" not in studies[name]:
+            raise ConfigError(f"{where}.occupation: a study read for occupation needs a run length of its own "
+                              f"({where}.periods and transient_periods), so that its long runs are simulations "
+                              "apart from the other studies' points")
+        if studies[name]["periods"] < needed:
+            raise ConfigError(f"{where}.periods = {studies[name]['periods']}: needs at least "
+                              f"occupation.skip_periods + occupation.block_periods = {needed}, "
+                              "so that a run holds one block to read")
+    return names
 
 
 def step_scene(scene: Scene, continuation: Mapping[str, object]) -> Scene:
@@ -253,6 +296,7 @@ class Plan:
     replicas: dict[Point, int]       # point -> the most replicas any of its studies asks for
     study_replica_counts: dict[str, int]
     continuations: dict[str, dict]   # study -> its continuation settings
+    occupation_studies: tuple[str, ...]   # the studies read as levels, each into results/sweeps/<study>.nc
 
     @classmethod
     def from_config(cls, config: Mapping) -> "Plan":
@@ -262,7 +306,7 @@ class Plan:
         points_of = study_points(config["studies"], points_per_study_limit(config))
         scene_objects = point_scenes(config, points_of)
         scenes = {point: scene.to_dict() for point, scene in scene_objects.items()}
-        check_occupation_runs(config)
+        occupation_studies = check_occupation_studies(config)
         for periods, transient in {(s["integration"]["periods"], s["integration"]["transient_periods"])
                                    for s in scenes.values()}:
             check_analysis_windows(config["analysis"], periods, transient)
@@ -283,7 +327,8 @@ class Plan:
 
         check_counts(config, points_of)
         check_memory(config, points_of, scene_objects)
-        return cls(points_of, scenes, config["batching"]["Gamma_bin_width"], replicas, counts, continuations)
+        return cls(points_of, scenes, config["batching"]["Gamma_bin_width"], replicas, counts, continuations,
+                   occupation_studies)
 
     def batch_of(self, point: Point) -> tuple[str, str]:
         return scan_id(point), bin_id(point, self.bin_width)
@@ -322,24 +367,36 @@ class Plan:
                 for r in range(self.study_replicas(study))]
 
     def figure_inputs(self, figure: str) -> dict[str, str | list[str]]:
-        """A figure job's named inputs (granpipe.workflow.figures): its datasets, and
-        the batch files of each stage of its study that it reads run by run."""
+        """A figure job's named inputs (granpipe.workflow.figures): its datasets, those of
+        the occupation studies it reads where the config has them, and the batch files of
+        each stage of its study that it reads run by run."""
         table = FIGURES[figure]
-        return {**table.datasets, **{stage: self.study_batches(stage, figure) for stage in table.run_stages}}
+        return {**table.datasets, **self.figure_occupation(figure),
+                **{stage: self.study_batches(stage, figure) for stage in table.run_stages}}
+
+    def figure_occupation(self, figure: str) -> dict[str, str]:
+        """Input name -> results/sweeps/<study>.nc of each occupation study that a figure
+        reads and the config has; none for most."""
+        return {name: occupation_file(study) for name, study in FIGURES[figure].occupation.items()
+                if study in self.occupation_studies}
 
     def figure_runs(self, figure: str, stage: str) -> list[str]:
         """The runs of a stage (``file::name``) that a figure reads one by one; none for most."""
         return self.study_files(stage, figure) if stage in FIGURES[figure].run_stages else []
 
     def caption_inputs(self, figure: str) -> list[str]:
-        """The files a caption job reads: its datasets, or the batch files holding its runs."""
+        """The files a caption job reads: its datasets, or the batch files holding its runs,
+        and the occupation datasets of its figure (:meth:`figure_occupation`)."""
         return [path for entry in FIGURES[figure].caption
-                for path in (self.study_batches(entry, figure) if entry in STAGES else [entry])]
+                for path in (self.study_batches(entry, figure) if entry in STAGES else [entry])
+                ] + list(self.figure_occupation(figure).values())
 
     def caption_datasets(self, figure: str) -> list[str]:
-        """What a caption's numbers take (granpipe.report), in order: datasets, runs as ``file::name``."""
+        """What a caption's numbers take (granpipe.report), in order: datasets, runs as
+        ``file::name``, then the occupation datasets of its figure."""
         return [path for entry in FIGURES[figure].caption
-                for path in (self.study_files(entry, figure) if entry in STAGES else [entry])]
+                for path in (self.study_files(entry, figure) if entry in STAGES else [entry])
+                ] + list(self.figure_occupation(figure).values())
 
     def study_replicas(self, study: str) -> int:
         return self.study_replica_counts[study]
@@ -376,9 +433,10 @@ class Plan:
         return steps
 
     def targets(self) -> list[str]:
-        """Every figure, and every run and summary: they are results too, so a
-        missing or damaged one is rebuilt."""
+        """Every figure, every study's occupation dataset, and every run and summary:
+        they are results too, so a missing or damaged one is rebuilt."""
         figures = [f"results/figures/{figure}.{ext}" for figure in FIGURES for ext in ("pdf", "png")]
+        occupation = [occupation_file(study) for study in self.occupation_studies]
         batches = [batch_file(stage, scan, bin) for stage in STAGES for scan, bin in sorted(self.batches)]
         sweeps = [sweep.file(stage) for _, sweep in sorted(self.sweeps.items()) for stage in STAGES]
-        return figures + batches + sweeps
+        return figures + occupation + batches + sweeps
