@@ -1,6 +1,7 @@
-"""The shipped config overlays: config/deep.yaml (the cluster's occupation study)
-and config/steel.yaml (the occupation study at 200 GPa) plan cleanly, without
-running them, and say what their headers say.
+"""The shipped config overlays: config/deep.yaml (the cluster's occupation study),
+config/steel.yaml (the occupation study at 200 GPa) and config/fig7_long.yaml
+(long runs on Fig. 7's grid) plan cleanly, without running them, and say what
+their headers say.
 
 Each overlay is read as Snakemake reads it (config/config.yaml, then the
 overlay merged over it key by key), planned by granpipe.workflow in this
@@ -155,3 +156,41 @@ def test_steel_plans_cleanly(tmp_path):
     jobs = job_counts(out)
     assert jobs["aggregate_occupation"] == 1 and jobs["figure"] == len(FIGURES)
     assert "figure=fig10_occupation" in out and "figure=fig11_residence" in out
+
+
+# --- fig7_long.yaml -----------------------------------------------------------
+
+FIG7_LONG_SCANS = {f"f{f}_N{n}_phi0.5_p5000t0" for f in (25, 50) for n in range(1, 11)}
+
+
+def test_fig7_long_is_long_runs_on_fig7_s_grid_and_changes_nothing_else():
+    """Fig. 7's 600 points (N = 1-10; 25 Hz: Gamma 1-30, 50 Hz: Gamma 2-60), 2 runs of
+    5000 periods each, read for occupation; every other study planned as the default config plans it."""
+    plan, default = plan_of("fig7_long.yaml"), plan_of("config.yaml")
+    points = plan.study_points["fig7_occupation"]
+    assert len(points) == 600
+    assert {p._replace(length=()) for p in points} == set(default.study_points["fig7_phase_diagram_N"])
+    assert {p.length for p in points} == {(5000, 0)} and plan.study_replicas("fig7_occupation") == 2
+    assert set(plan.occupation_studies) == {"occupation", "fig7_occupation"}
+    assert default.occupation_studies == ("occupation",)
+    assert {name: pts for name, pts in plan.study_points.items() if name != "fig7_occupation"} == default.study_points
+    assert all(plan.scenes[p] == default.scenes[p] for p in default.scenes)
+    batches = {plan.batch_of(p) for p in points}
+    assert {scan for scan, _ in batches} == FIG7_LONG_SCANS and len(batches) == 60
+    assert max(len(plan.batch_runs(*b)) for b in batches) == 38
+
+
+def test_fig7_long_plans_cleanly(tmp_path):
+    """The real `snakemake -n` with fig7_long.yaml: exit 0, the long runs' 60 batches,
+    both occupation datasets, and Fig. 7 reading results/sweeps/fig7_occupation.nc."""
+    _workflow_fixture_guard()
+    proc = _dry_run(_workflow_copy(tmp_path / "w"), (ROOT / "config" / "fig7_long.yaml").read_text())
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out[-3000:]
+    assert sum(len(planned_batches(out, scan)) for scan in FIG7_LONG_SCANS) == 60
+    jobs = job_counts(out)
+    assert jobs["aggregate_occupation"] == 2 and jobs["figure"] == len(FIGURES)
+    assert "output: results/sweeps/fig7_occupation.nc" in out
+    fig7 = next(block for block in out.split("\n\n") if "wildcards: figure=fig7_phase_diagram_N" in block
+                and "output: results/figures/" in block)
+    assert "results/sweeps/fig7_occupation.nc" in fig7

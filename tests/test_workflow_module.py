@@ -384,6 +384,7 @@ def test_a_trajectory_beyond_its_buffer_is_refused_at_parse_time_naming_the_stud
 def test_the_configs_pass_the_schema():
     validate_schema(merged_config("config.yaml"), SCHEMA)
     validate_schema(merged_config("config.yaml", "smoke.yaml"), SCHEMA)
+    validate_schema(merged_config("config.yaml", "fig7_long.yaml"), SCHEMA)
 
 
 @pytest.mark.parametrize("change, message", [
