@@ -386,7 +386,7 @@ def test_adding_long_runs_on_fig7_s_grid_reruns_only_fig7_s_parts(done):
     """The overlay on a finished study: its own batches, their dataset, Fig. 7 and its caption."""
     done.write_config(TINY_FIG7_LONG)
     assert done.planned() == Counter({
-        **{("simulate", batch(scan, 20)): 1 for scan in FIG7_LONG_SCANS},
+        **{("simulate_runs", batch(scan, 20)): 1 for scan in FIG7_LONG_SCANS},   # read as levels: no summaries
         ("aggregate_occupation", "study=fig7_occupation"): 1, figure_job("fig7_phase_diagram_N"): 1,
         ("caption", "figure=fig7_phase_diagram_N"): 1})
 
@@ -396,7 +396,7 @@ def test_with_long_runs_on_fig7_s_grid_restyling_fig7_reruns_only_fig7(tmp_path)
     planned = work.planned()
     assert planned[("aggregate_occupation", "study=fig7_occupation")] == 1
     assert planned[("aggregate_occupation", "study=occupation")] == 1
-    assert all(planned[("simulate", batch(scan, 20))] == 1 for scan in FIG7_LONG_SCANS)
+    assert all(planned[("simulate_runs", batch(scan, 20))] == 1 for scan in FIG7_LONG_SCANS)
     work.mark_done()
     module = work.root / "src" / "granpipe" / "figures" / "fig7_phase_diagram_N.py"
     module.write_text(module.read_text() + "\nMARKER_SIZE = 3\n")
