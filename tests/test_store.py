@@ -104,7 +104,7 @@ def runs_only_job(tmp_path, spec):
 
 
 def test_a_batch_of_runs_alone_summarises_nothing_and_reuses_its_runs(tmp_path, monkeypatch):
-    """The occupation study's batches (the studies read as levels, granpipe.workflow.plan.check_occupation_studies): no
+    """The occupation study's batches (read as levels, plan.check_occupation_studies): no
     summary is made, none written; the runs are those of a summarised batch, bit for bit;
     a killed job's checkpoints and the previous file are reused as for any batch."""
     from granpipe import simulate as simulate_module

@@ -431,7 +431,7 @@ def test_editing_a_kernel_reruns_every_simulation(done):
 
 
 def test_editing_the_analysis_resummarises_every_batch_but_not_the_runs_alone(done):
-    """The occupation study's batches hold no summaries (the studies read as levels, granpipe.workflow.plan.check_occupation_studies):
+    """The occupation study's batches hold no summaries (read as levels, plan.check_occupation_studies):
     an edit of the analysis reruns every other batch, never theirs."""
     module = done.root / "src" / "granpipe" / "analysis" / "modes.py"
     module.write_text(module.read_text() + "\n# an edit\n")

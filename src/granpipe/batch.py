@@ -16,9 +16,9 @@ as it is made and which the job removes once its files are written. So a
 batch rerun because one of its runs changed, or because more replicas were
 asked for, or after the job was killed, simulates only the runs it lacks.
 
-A batch whose studies read only its runs (the occupation study's long runs,
-the studies read as levels, granpipe.workflow.plan.check_occupation_studies) is simulated without summaries
-(:func:`replica_batch` with no summaries file): a summary of a 20,000-period
+A batch whose studies read only its runs (the studies read as levels, such as
+the occupation study: granpipe.workflow.plan.check_occupation_studies) is
+simulated without summaries (:func:`replica_batch` with no summaries file): a summary of a 20,000-period
 run cost up to 1.7 times its kernel (the change-point search grows with the
 square of the run's length where the run does not switch). Its file keeps each
 run's per-period impact records and not its per-impact rows (granpipe.batchfile,
@@ -208,7 +208,7 @@ def replica_batch(runs: Mapping[str, Mapping], runs_path: str | Path, summaries_
     windows; ``sources``: the code digests of the simulation and the analysis;
     ``checkpoints``: the folder that keeps finished runs until the files are written.
     ``summaries_path`` None (and ``analysis`` None): the runs only, for a batch
-    whose studies read its runs alone (the studies read as levels, granpipe.workflow.plan.check_occupation_studies).
+    whose studies read its runs alone (granpipe.workflow.plan.check_occupation_studies).
     """
     runs_path = Path(runs_path)
     summaries_path = None if summaries_path is None else Path(summaries_path)
