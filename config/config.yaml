@@ -125,13 +125,28 @@ studies:
       f: [50]
     replicas: 4         # coexistence per cell (N = 5 at 50 Hz costs ~0.2 s a run); Fig. 7's long
                         # chains at 25 Hz cost up to ~5 s a run, so it keeps the paper's one start
-  coexistence:        # Figs. 5 and 9: the states of N = 2..5 over many starts, and sweeps up and down
+  # Figs. 5 and 9: the states of N = 2..5 over many starts, and sweeps up and
+  # down. Its replicas run 2000 periods, read over the last 500 (energies the
+  # last 100), the paper's windows moved to the end: at N = 5 the starts'
+  # levels at period 1000 are still a mixture of start-up and hopping (at
+  # Gamma 17 and 19 a total-variation distance of 0.20 and 0.25 from the
+  # long-time occupation, twice what 16 draws from it give), and by period
+  # 2000 they have converged at every Gamma measured (0.04-0.16, against
+  # 0.08-0.12 for noise alone): README, "What the paper's protocol measures".
+  # At N = 2-4 the states are attractors and any length reads the same.
+  # Its points are simulations of their own (not Fig. 5's runs at 1000).
+  coexistence:
     grid:
       Gamma: [{from: 5, to: 40, step: 1}]
       phi: [0.5]
       N: [2, 3, 4, 5]
       f: [50]
     replicas: 8         # a state holding a quarter of the starts is missed by 8 with probability 0.1
+    periods: 2000
+    transient_periods: 1500
+    analysis:
+      window: [1500, 2000]
+      energy_window: [1900, 2000]
     continuation:
       directions: [up, down]
       periods_per_step: 300

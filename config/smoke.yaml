@@ -47,9 +47,14 @@ studies:
   fig7_phase_diagram_N:
     grid: {Gamma: [16, 24], phi: [0.5], N: [1, 2], f: [25, 50]}
     replicas: 2
-  coexistence:
+  coexistence:        # read later than the other studies, as the full config's is
     grid: {Gamma: [16, 20, 24], phi: [0.5], N: [2, 5], f: [50]}
     replicas: 3
+    periods: 60
+    transient_periods: 40
+    analysis:
+      window: [40, 60]
+      energy_window: [50, 60]
     continuation:
       directions: [up, down]
       periods_per_step: 30

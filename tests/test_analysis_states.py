@@ -132,3 +132,18 @@ def test_the_count_rule_is_carried_beside_the_energy_rule(sweep):
     p = at(sweep, 20.0)
     np.testing.assert_array_equal(p["replica_n_resonant_count"].values, [3, 3, 3, 3, 3, 2, 2, -1])
     assert int(p["rules_disagree"]) == 0
+
+
+def test_the_table_records_where_its_replicas_were_read_and_the_answer_quotes_it(sweep):
+    """The replicas' analysis window (every summary's ``analysis_window``): its end is the
+    period a start's state is counted at, which the captions and the answer name."""
+    from granpipe.analysis.answer import answer
+
+    assert list(sweep.attrs["replica_analysis_window"]) == [100, 600]
+    assert answer(sweep)["read_at_period"] == 600
+    # replicas read over different windows share no one period: none is claimed
+    scene = synthetic_scene(N=3, Gamma=20.0)
+    other = summary_of(scene, LOCKED3, seed=1, replica=1)
+    other.attrs["analysis_window"] = [500, 600]
+    mixed = aggregate_states([summary_of(scene, LOCKED3, seed=2, replica=0), other])
+    assert "replica_analysis_window" not in mixed.attrs and answer(mixed)["read_at_period"] is None

@@ -281,6 +281,13 @@ TABLE: dict[str, Bad] = {
     "a study read for occupation without a run length": Bad(None, None, "", "", (("studies", "fig7_occupation"), {
         "grid": {"Gamma": [16], "phi": [0.5], "N": [2], "f": [50]}, "occupation": True}),
         ("studies.fig7_occupation.occupation", "needs a run length of its own")),
+    # --- a study's own analysis windows (the coexistence study read at period 2000) -----
+    "a study's own windows without a run length": Bad(None, None, "", "", (("studies", "fig5_energy", "analysis"), {
+        "window": [20, 40], "energy_window": [30, 40]}), ("studies.fig5_energy.analysis", "need a run length of its own")),
+    "a study's own window beyond its runs": Bad(None, None, "", "", (("studies", "coexistence", "analysis", "window"),
+                                                                     [40, 61]),
+                                               ("studies.coexistence.analysis.window = [40, 61]",
+                                                "<= start < end <= studies.coexistence.periods = 60")),
     "clip frames beyond the limit": Bad(None, None, "", "", (("animations",), {
         "states": {"study": "fig2_positions", "periods": [38, 40]},
         "switch": {"study": "coexistence", "periods_before": 20, "periods_after": 20,

@@ -141,6 +141,31 @@ def test_analysis_windows_outside_the_recorded_run_are_refused():
         Plan.from_config(config)
 
 
+def test_a_study_s_own_windows_reach_its_runs_alone_and_are_checked_against_its_length():
+    config = merged_config("config.yaml", "smoke.yaml")
+    plan = Plan.from_config(config)
+    assert plan.scan_analysis("f50_N5_phi0.5_p60t40") == {"window": [40, 60], "energy_window": [50, 60]}
+    # every other scan, the occupation study's long runs too, keeps the config's windows
+    assert {plan.scan_analysis(scan)["window"][1] for scan, _ in plan.batches
+            if not scan.endswith("_p60t40")} == {40}
+    config["studies"]["coexistence"]["analysis"]["energy_window"] = [30, 50]
+    with pytest.raises(ConfigError, match=r"^studies.coexistence.analysis.energy_window = \[30, 50\]: needs "
+                                          r"studies.coexistence.transient_periods = 40 <= start"):
+        Plan.from_config(config)
+
+
+def test_two_studies_reading_the_same_runs_over_different_windows_are_refused():
+    config = merged_config("config.yaml", "smoke.yaml")
+    config["studies"]["extra"] = {"grid": {"Gamma": [16], "phi": [0.5], "N": [1], "f": [50]},
+                                  "periods": 60, "transient_periods": 40}
+    with pytest.raises(ConfigError, match=r"^analysis \(for studies.extra\) = \{'window': \[20, 40\].*"
+                                          r"but studies.coexistence.analysis = \{'window': \[40, 60\].*"
+                                          r"60 periods, 40 transient"):
+        Plan.from_config(config)
+    config["studies"]["extra"]["analysis"] = {"window": [40, 60], "energy_window": [50, 60]}
+    assert Plan.from_config(config).scan_analysis("f50_N1_phi0.5_p60t40")["window"] == [40, 60]
+
+
 # --- the plan -------------------------------------------------------------------
 
 def test_plan_of_the_smoke_config_batches_and_names_files():
@@ -149,27 +174,28 @@ def test_plan_of_the_smoke_config_batches_and_names_files():
     shared = plan.scenes[Point(20, 0.5, 5, 50)]["observables"]
     assert shared["trajectory_windows"] == [[38, 40], [39, 40]] and shared["episodes"] is True
     assert plan.batches[("f50_N5_phi0.5", "b002")] == [Point(20, 0.5, 5, 50), Point(24, 0.5, 5, 50)]
-    # the coexistence study asks Gamma = 20 of N = 5 for 3 replicas; fig3's Gamma = 24 has one
-    assert sorted(plan.batch_runs("f50_N5_phi0.5", "b002")) == ["G20_r0", "G20_r1", "G20_r2",
-                                                                "G24_r0", "G24_r1", "G24_r2"]
+    # fig6 asks Gamma = 24 of N = 5 for 2 replicas; the coexistence study's 3 are runs of its own length
+    assert sorted(plan.batch_runs("f50_N5_phi0.5", "b002")) == ["G20_r0", "G24_r0", "G24_r1"]
+    assert sorted(plan.batch_runs("f50_N5_phi0.5_p60t40", "b002")) == [f"G{g}_r{r}" for g in (20, 24)
+                                                                       for r in range(3)]
     assert plan.study_batches("runs", "fig3_phase") == ["results/runs/f50_N5_phi0.5/b001.nc",
                                                        "results/runs/f50_N5_phi0.5/b002.nc"]
     assert plan.study_files("summaries", "fig3_phase") == [
         f"results/summaries/f50_N5_phi0.5/{b}.nc::G{g}_r0" for b, g in (("b001", 16), ("b002", 20), ("b002", 24))]
     assert plan.study_replica_files("summaries", "coexistence")[:3] == [
-        f"results/summaries/f50_N2_phi0.5/b001.nc::G16_r{r}" for r in range(3)]
+        f"results/summaries/f50_N2_phi0.5_p60t40/b001.nc::G16_r{r}" for r in range(3)]
     targets = plan.targets()
     assert "results/figures/fig8_accuracy_cost.png" in targets
-    # 12 batches of the scene's runs and the occupation study's one of long runs
-    assert sum(t.startswith("results/runs/") for t in targets) == len(plan.batches) == 13
+    # 12 batches of the scene's runs, 4 of the coexistence study's and the occupation study's one
+    assert sum(t.startswith("results/runs/") for t in targets) == len(plan.batches) == 17
     # a sweep up and down for each of the coexistence study's two scans
     assert sorted(t for t in targets if t.startswith("results/continuation/")) == [
-        f"results/continuation/coexistence/f50_N{n}_phi0.5/{d}/{stage}.nc" for n in (2, 5) for d in ("down", "up")
-        for stage in ("runs", "summaries")]
-    steps = plan.sweep_steps("coexistence", "f50_N5_phi0.5", "down")
+        f"results/continuation/coexistence/f50_N{n}_phi0.5_p60t40/{d}/{stage}.nc" for n in (2, 5)
+        for d in ("down", "up") for stage in ("runs", "summaries")]
+    steps = plan.sweep_steps("coexistence", "f50_N5_phi0.5_p60t40", "down")
     assert [step["Gamma"] for step in steps] == [24, 20, 16]
     assert steps[0]["seeds"] == [] and len(steps[1]["seeds"]) == 3
-    assert steps[1]["seeds"][0]["summary"] == "results/summaries/f50_N5_phi0.5/b002.nc::G24_r0"
+    assert steps[1]["seeds"][0]["summary"] == "results/summaries/f50_N5_phi0.5_p60t40/b002.nc::G24_r0"
 
 
 def test_each_figure_reads_what_the_figure_table_names():
@@ -199,17 +225,21 @@ def test_the_schema_s_figure_options_are_the_figure_table_s():
 
 def test_the_full_config_plan_is_what_the_readme_says():
     plan = Plan.from_config(merged_config("config.yaml"))
-    # 957 points of the figures' studies, and the occupation study's 4 N x 36 Gamma long runs in 12 batches
-    assert (len(plan.scenes), len(plan.batches)) == (1101, 84)
+    # 957 points of the figures' studies, the occupation study's 4 N x 36 Gamma long runs in 12 batches,
+    # and the coexistence study's 4 N x 36 Gamma read at period 2000 in 12 more
+    assert (len(plan.scenes), len(plan.batches)) == (1245, 96)
     long = [p for p in plan.scenes if p.length]
-    assert len(long) == 144 and {p.length for p in long} == {(20000, 0)}
+    assert len(long) == 288 and {p.length for p in long} == {(20000, 0), (2000, 1500)}
     assert plan.replicas[Point(21, 0.5, 5, 50, (20000, 0))] == 4
+    assert plan.replicas[Point(21, 0.5, 5, 50, (2000, 1500))] == 8
+    assert plan.scan_analysis("f50_N5_phi0.5_p2000t1500") == {"window": [1500, 2000], "energy_window": [1900, 2000]}
+    assert plan.scan_analysis("f50_N5_phi0.5") == {"window": [500, 1000], "energy_window": [900, 1000]}
 
 
 def test_a_study_s_own_run_length_makes_points_and_scans_of_their_own():
     """The smoke occupation study's (12, 0.5, 3, 50) is not the scene's 40-period run."""
     config = merged_config("config.yaml", "smoke.yaml")
-    config["studies"]["coexistence"]["grid"]["N"] = [2, 3]   # the same point at the scene's length
+    config["studies"]["fig5_energy"]["grid"]["N"] = [2, 3, 5]   # the same point at the scene's length
     plan = Plan.from_config(config)
     short, long = Point(16, 0.5, 3, 50), Point(16, 0.5, 3, 50, (600, 0))
     assert plan.scenes[short]["integration"]["periods"] == 40
@@ -326,6 +356,8 @@ def _sweep_config(directions: list[str], seeds: bool, periods_per_step: int, per
     config = merged_config("config.yaml", "smoke.yaml")
     config["scene"]["observables"]["impacts_per_period"] = 1
     config["scene"]["integration"]["periods"] = periods
+    for name in ("periods", "transient_periods", "analysis"):   # its replicas at the scene's length
+        config["studies"]["coexistence"].pop(name)
     config["resources"]["simulate"]["mem_mb"] = 10**6
     config["studies"]["coexistence"]["grid"]["N"] = [2]
     config["studies"]["coexistence"]["continuation"].update(directions=directions, seeds=seeds,

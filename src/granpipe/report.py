@@ -412,7 +412,8 @@ def fig9_numbers(states: xr.Dataset, occ: xr.Dataset | None = None) -> str:
             f"{f' (by replicas: {by_replicas})' if mode_one else ''}; "
             f"the paper's start lands in a minority state at Gamma {minority}"
             + (_dwell_line(occ, int(n_grains)) if occ is not None else ""))
-    return (f"The sweeps and the replicas ({plural(result['replicas'], 'start')} a point; phi = {result['phi']:g}, "
+    read = "" if result["read_at_period"] is None else f", each read at period {result['read_at_period']}"
+    return (f"The sweeps and the replicas ({plural(result['replicas'], 'start')} a point{read}; phi = {result['phi']:g}, "
             f"f = {result['f']:g} Hz), granpipe.analysis.answer:\n\n" + bullets(lines))
 
 

@@ -31,7 +31,7 @@ rule simulate:
     params:
         runs=batch_runs,
         replicas=config["replicas"],
-        analysis=config["analysis"],
+        analysis=lambda wildcards: PLAN.scan_analysis(wildcards.scan),
         sources=SOURCES,
         checkpoints=lambda wildcards: checkpoint_folder(
             f"results/runs/{wildcards.scan}/{wildcards.bin}.nc"

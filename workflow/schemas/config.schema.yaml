@@ -88,6 +88,18 @@ $defs:
           scene.integration.transient_periods; needs periods
         type: integer
         minimum: 0
+      analysis:
+        description: >-
+          the analysis windows of this study's runs, in place of the config's
+          analysis (the coexistence study read at period 2000); needs periods
+          and transient_periods, and the same windows as any other study of
+          that run length (checked by granpipe.workflow.plan.length_analysis)
+        type: object
+        additionalProperties: false
+        required: [window, energy_window]
+        properties:
+          window: {$ref: "#/$defs/period_window"}
+          energy_window: {$ref: "#/$defs/period_window"}
       occupation:
         description: >-
           read this study's runs as levels (granpipe.analysis.occupation, with

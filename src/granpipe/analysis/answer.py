@@ -157,6 +157,8 @@ def answer(states: xr.Dataset) -> dict:
             "paper_minority": paper_minority(states, n_grains),
             "phase_fit": phase_fit_per_state(states, n_grains),
         }
+    window = states.attrs.get("replica_analysis_window")
     return {"phi": float(states["phi"].values[0]), "f": float(states["f"].values[0]),
-            "replicas": int(np.nanmax(states["replicas"].values)), "per_N": per_n,
+            "replicas": int(np.nanmax(states["replicas"].values)),
+            "read_at_period": None if window is None else int(np.ravel(window)[-1]), "per_N": per_n,
             "master_equation": master_equation_per_state(states)}

@@ -249,8 +249,17 @@ def aggregate_states(summaries: Sequence[xr.Dataset],
              "state_label_rule": "n and the most frequent impacts per period at each wall ('~': "
                                  f"regular in fewer than {LOCK_MIN_COUNT_REGULARITY:g} of the periods)",
              "fraction_interval": "95 % Wilson score interval",
-             "scenes": "[" + ",".join(s.attrs["scene"] for s in summaries) + "]"}
+             "scenes": "[" + ",".join(s.attrs["scene"] for s in summaries) + "]",
+             **_replica_window(s for s, _ in outcomes if _origin(s) == "replica")}
     return make_dataset(data, coords, attrs)
+
+
+def _replica_window(summaries: Iterable[xr.Dataset]) -> dict[str, list[int]]:
+    """``replica_analysis_window``: the [start, end) periods over which the replicas
+    were read (their summaries' ``analysis_window``), where they all share one: its
+    end is the period at which a start's state is counted (the captions say so)."""
+    windows = {tuple(int(p) for p in s.attrs["analysis_window"]) for s in summaries if "analysis_window" in s.attrs}
+    return {"replica_analysis_window": list(windows.pop())} if len(windows) == 1 else {}
 
 
 def _stack(tables: dict, axes: dict, grid: tuple, replicas: int, n_labels: int) -> dict[str, np.ndarray]:

@@ -132,15 +132,16 @@ def as_counts(values: Iterable[float]) -> list[int | float]:
     return [int(value) if value == int(value) else value for value in values]
 
 
-def check_analysis_windows(analysis: Mapping[str, Sequence[float]], periods: int,
-                           transient_periods: int) -> None:
-    """The analysis windows must lie in the recorded part of every run."""
+def check_analysis_windows(analysis: Mapping[str, Sequence[float]], periods: int, transient_periods: int,
+                           where: str = "analysis", length_from: str = "scene.integration") -> None:
+    """The analysis windows (``where``) must lie in the recorded part of the runs
+    whose length (``periods``, ``transient_periods``) ``length_from`` sets."""
     for name in ("window", "energy_window"):
         start, end = analysis[name]
         if not transient_periods <= start < end <= periods:
             raise ConfigError(
-                f"analysis.{name} = {[start, end]}: needs scene.integration.transient_periods "
-                f"= {transient_periods} <= start < end <= scene.integration.periods = {periods}")
+                f"{where}.{name} = {[start, end]}: needs {length_from}.transient_periods "
+                f"= {transient_periods} <= start < end <= {length_from}.periods = {periods}")
 
 
 def check_step_windows(continuation: Mapping[str, Any], where: str) -> None:

@@ -12,9 +12,11 @@ A point holds the most replicas any of its studies asks for (``replicas``,
 default 1): replica 0 starts from the paper's start and is the paper's
 protocol, replicas r > 0 from seeded random starts (granpipe.starts). A study
 that sets ``periods`` and ``transient_periods`` (the occupation study's long
-runs) has points of its own length (:attr:`Point.length`), simulated apart
-from the same (Gamma, phi, N, f) of other studies, in scans named
-``..._p<periods>t<transient>``. Such a study marked ``occupation: true`` has
+runs, the coexistence study's replicas) has points of its own length
+(:attr:`Point.length`), simulated apart from the same (Gamma, phi, N, f) of
+other studies, in scans named ``..._p<periods>t<transient>``; it may also read
+them over analysis windows of its own (``analysis``, :func:`length_analysis`).
+Such a study marked ``occupation: true`` has
 its runs read as levels (granpipe.analysis.occupation) into
 results/sweeps/<study>.nc (:func:`check_occupation_studies`). A study
 with a ``continuation`` also sweeps each of its scans along Gamma, one job per
@@ -115,6 +117,47 @@ def study_length(study: Mapping[str, Any]) -> tuple[int, ...]:
     if "periods" not in study:
         return ()
     return int(study["periods"]), int(study["transient_periods"])
+
+
+def length_analysis(config: Mapping, scenes: Mapping[Point, Mapping]) -> dict[tuple[int, ...], dict[str, list]]:
+    """Run length (:attr:`Point.length`) -> the analysis windows that its runs'
+    summaries take (summarize_run's ``window`` and ``energy_window``): a study's
+    own ``analysis`` for the points of its own length, the config's ``analysis``
+    for every other. Checked against each length; refused where a study sets
+    windows without a length of its own (its points would be other studies'
+    too), or where two studies of one length ask for different windows (their
+    runs are simulated, and summarised, once)."""
+    chosen = {(): ("analysis", config["analysis"])}
+    for name, study in config["studies"].items():
+        where, length = key("studies", name, "analysis"), study_length(study)
+        if "analysis" in study and not length:
+            raise ConfigError(f"{where}: a study's own analysis windows need a run length of its own "
+                              f"({key('studies', name)}.periods and transient_periods), so that its points "
+                              "are simulations apart from the other studies' points")
+        if not length:
+            continue
+        windows = study.get("analysis", config["analysis"])
+        source = where if "analysis" in study else f"analysis (for {key('studies', name)})"
+        if length in chosen and _windows(chosen[length][1]) != _windows(windows):
+            raise ConfigError(f"{source} = {_windows(windows)}, but {chosen[length][0]} = "
+                              f"{_windows(chosen[length][1])}: both read the same runs ({length[0]} periods, "
+                              f"{length[1]} transient, simulated and summarised once); give them the same windows")
+        chosen.setdefault(length, (source, windows))
+    lengths = {point.length: scene["integration"] for point, scene in scenes.items()}
+    for length, integration in lengths.items():
+        where, windows = chosen[length]
+        check_analysis_windows(windows, integration["periods"], integration["transient_periods"], where,
+                               _length_owner(config, length) if length else "scene.integration")
+    return {length: _windows(chosen[length][1]) for length in lengths}
+
+
+def _windows(analysis: Mapping[str, Sequence[float]]) -> dict[str, list]:
+    return {name: list(analysis[name]) for name in ("window", "energy_window")}
+
+
+def _length_owner(config: Mapping, length: tuple[int, ...]) -> str:
+    """The first study that sets a run length, for messages: ``studies.<name>``."""
+    return next(key("studies", name) for name, study in config["studies"].items() if study_length(study) == length)
 
 
 def study_points(studies: Mapping[str, Mapping], limit: int) -> dict[str, list[Point]]:
@@ -299,6 +342,7 @@ class Plan:
     study_replica_counts: dict[str, int]
     continuations: dict[str, dict]   # study -> its continuation settings
     occupation_studies: tuple[str, ...]   # the studies read as levels, each into results/sweeps/<study>.nc
+    analysis: dict[tuple[int, ...], dict[str, list]]   # run length -> its summaries' windows (length_analysis)
 
     @classmethod
     def from_config(cls, config: Mapping) -> "Plan":
@@ -309,9 +353,7 @@ class Plan:
         scene_objects = point_scenes(config, points_of)
         scenes = {point: scene.to_dict() for point, scene in scene_objects.items()}
         occupation_studies = check_occupation_studies(config)
-        for periods, transient in {(s["integration"]["periods"], s["integration"]["transient_periods"])
-                                   for s in scenes.values()}:
-            check_analysis_windows(config["analysis"], periods, transient)
+        analysis = length_analysis(config, scenes)
         counts = {name: study.get("replicas", 1) for name, study in config["studies"].items()}
         replicas: dict[Point, int] = {}
         for name, points in points_of.items():
@@ -330,7 +372,7 @@ class Plan:
         check_counts(config, points_of)
         check_memory(config, points_of, scene_objects)
         return cls(points_of, scenes, config["batching"]["Gamma_bin_width"], replicas, counts, continuations,
-                   occupation_studies)
+                   occupation_studies, analysis)
 
     @cached_property
     def unsummarised_scans(self) -> frozenset[str]:
@@ -340,6 +382,15 @@ class Plan:
         summarised = {scan_id(p) for study, points in self.study_points.items()
                       if study not in self.occupation_studies for p in points}
         return frozenset(scan_id(p) for p in self.scenes) - summarised
+
+    @cached_property
+    def scan_lengths(self) -> dict[str, tuple[int, ...]]:
+        """Scan -> the run length of its points (:attr:`Point.length`)."""
+        return {scan_id(p): p.length for p in self.scenes}
+
+    def scan_analysis(self, scan: str) -> dict[str, list]:
+        """The analysis windows of a scan's summaries (:func:`length_analysis`)."""
+        return self.analysis[self.scan_lengths[scan]]
 
     def batch_stages(self, scan: str) -> tuple[str, ...]:
         """The stages a batch of ``scan`` has files for: runs, and summaries unless unsummarised."""
