@@ -594,3 +594,17 @@ def test_the_conda_environment_lists_every_runtime_dependency():
     listed = dict(parse(spec) for spec in env["dependencies"] if isinstance(spec, str))
     assert {name: listed.get(name) for name in wanted} == wanted
     assert listed["python"] == project["requires-python"]
+
+
+def test_the_slurm_profiles_group_every_rule_that_runs_more_than_once():
+    """A rule left out of ``groups`` is a cluster job per job: the occupation study's
+    batches of runs alone (simulate_runs) were 12 ungrouped cluster jobs."""
+    import re
+
+    rules = {name for path in (REPO / "workflow" / "rules").glob("*.smk")
+             for name in re.findall(r"^rule (\w+):", path.read_text(), flags=re.M)}
+    for profile in ("slurm", "slurm-ci"):
+        settings = yaml.safe_load((REPO / "profiles" / profile / "config.yaml").read_text())
+        grouped = {entry.split("=")[0] for entry in settings["groups"]}
+        # accuracy is one job of its own in every config
+        assert rules - grouped == {"accuracy"}, profile

@@ -22,6 +22,7 @@ default-resources:
 # As in profiles/slurm (test.sh fails if they differ).
 groups:
   - simulate=points
+  - simulate_runs=points
   - continuation=sweeps
   - aggregate=finish
   - aggregate_states=finish
@@ -32,7 +33,7 @@ groups:
   - animate_state=finish
   - animate_switch=finish
 group-components:
-  # The smoke config's 13 batches in 4 cluster jobs, so grouping is tested.
+  # The smoke config's 17 batches in 5 cluster jobs, so grouping is tested.
   # The finishing stage's parts 5 to a job: several jobs share the node's two
   # CPUs (one job of all ran its 30 short jobs in series, 3 of the test's 5 min).
   - points=4

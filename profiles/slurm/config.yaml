@@ -31,7 +31,9 @@ default-resources:
 # Grouping: each simulate batch (one scan, one Gamma bin, its runs and their
 # summaries) is seconds to a minute of work, too little for a cluster job:
 # group-components packs that many batches of group `points` into one cluster
-# job, run in series (cores: 1); continuation sweeps likewise (`sweeps`).
+# job, run in series (cores: 1); the batches of runs alone (simulate_runs:
+# the occupation study's long runs, minutes each) join them, rather than
+# being a cluster job each; continuation sweeps likewise (`sweeps`).
 # Analysis, captions, figures and clips are short and come last: all of them
 # form one job (every rule that reads their outputs must be in the group too,
 # or Snakemake refuses the group as depending on itself from outside).
@@ -40,6 +42,7 @@ default-resources:
 # profiles/slurm-ci/config.yaml (.ci/slurm/test.sh checks).
 groups:
   - simulate=points
+  - simulate_runs=points
   - continuation=sweeps
   - aggregate=finish
   - aggregate_states=finish
