@@ -147,3 +147,21 @@ def test_the_table_records_where_its_replicas_were_read_and_the_answer_quotes_it
     other.attrs["analysis_window"] = [500, 600]
     mixed = aggregate_states([summary_of(scene, LOCKED3, seed=2, replica=0), other])
     assert "replica_analysis_window" not in mixed.attrs and answer(mixed)["read_at_period"] is None
+
+
+def test_the_starts_are_measured_against_the_long_runs_occupation(sweep):
+    """At Gamma 20 the resolved starts are n = 2 in 2 of 7 and n = 3 in 5 of 7 (one
+    unresolved, left out); against an occupation of 1/2 each the distance is
+    (|2/7 - 1/2| + |5/7 - 1/2|) / 2 = 3/14. Gamma 22 has no long runs: not compared."""
+    import xarray as xr
+
+    from granpipe.analysis.occupation import snapshot_noise, starts_against_occupation
+
+    share = np.array([[[[[0.0, 0.0, 1.0, 1.0]]]]])    # unnormalised: the function normalises
+    occ = xr.Dataset({"occupation": (("Gamma", "phi", "N", "f", "level"), share)},
+                     coords={"Gamma": [20.0], "phi": [0.5], "N": [3], "f": [50.0], "level": np.arange(4)})
+    far = starts_against_occupation(sweep, occ, 3)
+    np.testing.assert_array_equal(far["Gamma"], [20.0])
+    np.testing.assert_allclose(far["distance"], [3 / 14])
+    np.testing.assert_allclose(far["noise"], [snapshot_noise(7, np.array([0, 0, 0.5, 0.5]))])
+    assert starts_against_occupation(sweep, occ, 5)["Gamma"].size == 0

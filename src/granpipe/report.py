@@ -393,6 +393,20 @@ def _dwell_line(occ: xr.Dataset, n_grains: int) -> str:
             f"{number(float(dwell) / median, 2)} of a lifetime")
 
 
+def _starts_line(states: xr.Dataset, occ: xr.Dataset, n_grains: int) -> str:
+    """How far the starts' levels lie from the long runs' occupation, against noise."""
+    from granpipe.analysis.occupation import starts_against_occupation
+
+    far = starts_against_occupation(states, occ, n_grains)
+    if not far["Gamma"].size:
+        return ""
+    worst = int(np.argmax(far["distance"]))
+    return (f"; the starts' levels against the long runs' occupation: a total-variation distance of "
+            f"{number(float(far['distance'].mean()), 2)} on average over {plural(far['Gamma'].size, 'Gamma')} "
+            f"(as many draws from the occupation itself: {number(float(far['noise'].mean()), 2)}), "
+            f"the largest {number(float(far['distance'][worst]), 2)} at Gamma {far['Gamma'][worst]:g}")
+
+
 def fig9_numbers(states: xr.Dataset, occ: xr.Dataset | None = None) -> str:
     result = answer.answer(states)
     lines = []
@@ -411,7 +425,7 @@ def fig9_numbers(states: xr.Dataset, occ: xr.Dataset | None = None) -> str:
             f"{'found at Gamma ' + ', '.join(f'{g:g}' for g in mode_one) if mode_one else 'never found'}"
             f"{f' (by replicas: {by_replicas})' if mode_one else ''}; "
             f"the paper's start lands in a minority state at Gamma {minority}"
-            + (_dwell_line(occ, int(n_grains)) if occ is not None else ""))
+            + (_dwell_line(occ, int(n_grains)) + _starts_line(states, occ, int(n_grains)) if occ is not None else ""))
     read = "" if result["read_at_period"] is None else f", each read at period {result['read_at_period']}"
     return (f"The sweeps and the replicas ({plural(result['replicas'], 'start')} a point{read}; phi = {result['phi']:g}, "
             f"f = {result['f']:g} Hz), granpipe.analysis.answer:\n\n" + bullets(lines))

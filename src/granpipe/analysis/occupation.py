@@ -594,6 +594,31 @@ def snapshot_noise(runs: int, occupation: np.ndarray) -> float:
     return float(0.5 * np.sum(np.sqrt(2.0 * p * (1.0 - p) / (math.pi * runs))))
 
 
+def starts_against_occupation(states: xr.Dataset, occ: xr.Dataset, n_grains: int) -> dict[str, np.ndarray]:
+    """How far a state table's starts (granpipe.analysis.states: each replica's level n
+    where it was read, the disordered state 0) lie from the long runs' occupation at the
+    same points, for one N at the first phi and f of each: per Gamma that both hold, the
+    total-variation distance between the resolved starts' levels and the occupation, and
+    the distance that as many draws from the occupation itself reach (:func:`snapshot_noise`).
+    Arrays ``Gamma``, ``distance``, ``noise``; empty where they share no point."""
+    n_of = states["attractor_n_resonant"].values
+    rows = []
+    shared = [g for g in states["Gamma"].values if n_grains in occ["N"].values and g in occ["Gamma"].values] \
+        if n_grains in states["N"].values else []
+    for gamma in shared:
+        index = states["replica_attractor"].sel(N=n_grains, Gamma=gamma).isel(phi=0, f=0).values.ravel()
+        levels = n_of[index[index >= 0]]
+        share = np.nan_to_num(occ["occupation"].sel(N=n_grains, Gamma=gamma).isel(phi=0, f=0).values[: n_grains + 1])
+        if levels.size == 0 or share.sum() == 0:
+            continue
+        starts = np.bincount(levels, minlength=n_grains + 1)[: n_grains + 1] / levels.size
+        rows.append((float(gamma), 0.5 * float(np.abs(starts - share / share.sum()).sum()),
+                     snapshot_noise(levels.size, share)))
+    gamma, distance, noise = (np.array(column, dtype=float) for column in zip(*rows)) if rows else ([],) * 3
+    return {"Gamma": np.asarray(gamma, float), "distance": np.asarray(distance, float),
+            "noise": np.asarray(noise, float)}
+
+
 # --- Goal 3 and 4 helpers ------------------------------------------------------------
 
 
