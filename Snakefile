@@ -35,5 +35,5 @@ onstart:
 rule all:
     default_target: True
     input:
-        checked(PLAN.targets()),
+        PLAN.targets(),
         animation_targets(PLAN, config.get("animations")),

@@ -495,6 +495,10 @@ def test_damaged_run_file_is_planned_and_a_dry_run_deletes_nothing(done):
     assert f"{damaged.relative_to(done.root)} is damaged" in out
     assert damaged.read_bytes() == b"\x89HDF\r\n\x1a\n" + b"\0" * 64
     assert ("simulate", f"scan={sound.parent.name}, bin={sound.stem}") not in jobs
+    # through a marker that the job making it waits for (no private Snakemake API)
+    marks = [job for job in jobs if job[0] == "mark_damaged"]
+    assert len(marks) == 1 and marks[0][1].startswith(f"path={damaged.relative_to(done.root)}, stamp=")
+    assert not (done.root / "results" / ".damaged").exists()
     for flags in (["--lint"], ["--summary"], ["--detailed-summary"]):
         done.snakemake(*flags)
         assert damaged.exists(), flags
@@ -592,7 +596,8 @@ def test_concurrent_runs_and_a_write_in_progress_lose_nothing(ran, tmp_path):
 
 def test_damaged_output_is_rebuilt_in_the_same_run(ran):
     """A real run finds a truncated run file, reruns its batch before the
-    summary reads it, and leaves the other batch alone: one run suffices."""
+    summary reads it, and leaves the other batch alone: one run suffices,
+    through public Snakemake alone (a marker input, rule mark_damaged)."""
     damaged = ran.root / "results" / "runs" / "f50_N5_phi0.5" / "b020.nc"
     summary = ran.root / "results" / "summaries" / "f50_N5_phi0.5" / "b020.nc"
     sound = ran.root / "results" / "runs" / "f50_N5_phi0.5" / "b016.nc"
@@ -604,6 +609,14 @@ def test_damaged_output_is_rebuilt_in_the_same_run(ran):
     assert open_dataset(damaged).sizes == open_dataset_from_bytes(whole).sizes
     assert open_dataset(f"{summary}::{RUN}").attrs["scene"] == open_dataset(f"{damaged}::{RUN}").attrs["scene"]
     assert sound.stat().st_mtime_ns == sound_made
+    # its marker stays, an input of the job as before, so that the next call plans nothing
+    assert len(list((ran.root / "results").glob(".damaged/**/b020.nc.*.mark"))) == 1
+    assert "Nothing to be done" in ran.dry_run(*REAL_TARGETS)
+    # a later damage of the same file has a marker of its own, and is rebuilt as well
+    damaged.write_bytes(whole[: len(whole) // 3])
+    assert "is damaged (truncated" in ran.snakemake(*REAL_TARGETS).stderr
+    assert open_dataset(damaged).sizes == open_dataset_from_bytes(whole).sizes
+    assert len(list((ran.root / "results").glob(".damaged/**/b020.nc.*.mark"))) == 2
     assert "Nothing to be done" in ran.dry_run(*REAL_TARGETS)
 
 

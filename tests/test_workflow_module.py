@@ -601,8 +601,11 @@ def test_the_slurm_profiles_group_every_rule_that_runs_more_than_once():
     batches of runs alone (simulate_runs) were 12 ungrouped cluster jobs."""
     import re
 
-    rules = {name for path in (REPO / "workflow" / "rules").glob("*.smk")
-             for name in re.findall(r"^rule (\w+):", path.read_text(), flags=re.M)}
+    texts = [path.read_text() for path in (REPO / "workflow" / "rules").glob("*.smk")]
+    local = {name for text in texts for block in re.findall(r"^localrules:\n((?:    \w+,\n)+)", text, flags=re.M)
+             for name in re.findall(r"\w+", block)}
+    rules = {name for text in texts for name in re.findall(r"^rule (\w+):", text, flags=re.M)} - local
+    assert local == {"mark_damaged"}
     for profile in ("slurm", "slurm-ci"):
         settings = yaml.safe_load((REPO / "profiles" / profile / "config.yaml").read_text())
         grouped = {entry.split("=")[0] for entry in settings["groups"]}

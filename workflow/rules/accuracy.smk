@@ -2,6 +2,8 @@
 
 
 rule accuracy:
+    input:
+        checked_outputs("results/accuracy/fig8_accuracy_cost.nc"),
     output:
         "results/accuracy/fig8_accuracy_cost.nc",
     log:

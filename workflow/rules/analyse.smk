@@ -5,7 +5,8 @@
 
 rule aggregate:
     input:
-        checked(lambda wildcards: study_batches("summaries", wildcards.study)),
+        lambda wildcards: study_batches("summaries", wildcards.study),
+        checked_outputs("results/sweeps/{study}.nc"),
     output:
         "results/sweeps/{study}.nc",
     log:
@@ -29,7 +30,8 @@ rule aggregate:
 
 rule aggregate_states:
     input:
-        checked(lambda wildcards: state_inputs(wildcards.study)),
+        lambda wildcards: state_inputs(wildcards.study),
+        checked_outputs("results/sweeps/{study}_states.nc"),
     output:
         "results/sweeps/{study}_states.nc",
     log:
@@ -59,7 +61,8 @@ rule aggregate_states:
 
 rule fit_phase:
     input:
-        checked("results/sweeps/fig3_phase.nc"),
+        "results/sweeps/fig3_phase.nc",
+        checked_outputs("results/sweeps/fig3_phase_fit.nc"),
     output:
         "results/sweeps/fig3_phase_fit.nc",
     log:
@@ -83,7 +86,8 @@ rule fit_phase:
 # (granpipe.analysis.occupation), in results/sweeps/<study>.nc.
 rule aggregate_occupation:
     input:
-        checked(lambda wildcards: study_batches("runs", wildcards.study)),
+        lambda wildcards: study_batches("runs", wildcards.study),
+        checked_outputs("results/sweeps/{study}.nc"),
     output:
         "results/sweeps/{study}.nc",
     log:

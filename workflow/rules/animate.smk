@@ -24,10 +24,8 @@ CLIP_OPTIONS = {name: config["animations"][name] for name in ("speed", "fps", "s
 
 rule animate_state:
     input:
-        checked(
-            lambda wildcards: PLAN.batch_files("runs", [STATE_CLIPS[wildcards.clip]])
-            + PLAN.batch_files("summaries", [STATE_CLIPS[wildcards.clip]])
-        ),
+        lambda wildcards: PLAN.batch_files("runs", [STATE_CLIPS[wildcards.clip]])
+        + PLAN.batch_files("summaries", [STATE_CLIPS[wildcards.clip]]),
     output:
         gif=f"{ANIMATIONS}/{{clip}}.gif",
         rst=f"{ANIMATIONS}/{{clip}}.rst",
@@ -63,10 +61,8 @@ rule animate_state:
 
 rule animate_switch:
     input:
-        checked(
-            PLAN.study_batches("runs", config["animations"]["switch"]["study"])
-            + PLAN.study_batches("summaries", config["animations"]["switch"]["study"])
-        ),
+        PLAN.study_batches("runs", config["animations"]["switch"]["study"])
+        + PLAN.study_batches("summaries", config["animations"]["switch"]["study"]),
     output:
         gif=f"{ANIMATIONS}/{SWITCH_CLIP}.gif",
         rst=f"{ANIMATIONS}/{SWITCH_CLIP}.rst",

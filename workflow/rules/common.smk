@@ -118,58 +118,65 @@ def figure_inputs(wildcards):
     return inputs
 
 
-_CHECKED = set()
+DAMAGED_MARKERS = "results/.damaged/"
+"""Where a damaged result's markers lie: DAMAGED_MARKERS + its path +
+".<size>-<mtime_ns>.mark", one per damage found, each an input of the job that
+makes the result (made by the job mark_damaged, simulate.smk)."""
+
+_DAMAGE = {}
 
 
 def rebuild_damaged(paths):
-    """Have the job that makes a damaged input rerun in this very run.
+    """Marker inputs that have the job making a damaged result rerun in this very run.
 
     A result that a crash left empty or truncated (granpipe.workflow.integrity)
-    is added to the files Snakemake forces, as `--forcerun FILE` would: a real
-    run then removes it and makes it anew before any rule reads it, a dry run
-    lists that job, and nothing is deleted here. Only the main process checks,
-    while the DAG is built (input functions run before Snakemake decides which
-    jobs need to run); `--touch` never marks a damaged file as done.
-    workflow.dag.forcefiles is the set that --forcerun fills: Snakemake has no
-    public way to add to it once the Snakefile is parsed
-    (tests/test_workflow.py checks that it still works).
+    gets a marker named after the damaged file's size and time among the
+    inputs of the job that makes it: the job mark_damaged makes the marker
+    first, so the job is planned (a dry run lists both and changes nothing)
+    and reruns, its update() outputs replaced. The markers stay, and stay
+    inputs, so that the job's input set is the same on the next call (a set
+    that changed would rerun it); a later damage has a marker of its own.
+    Every job that writes a netCDF result calls this on its own outputs
+    (checked_outputs), so the damage is found wherever the file is read from.
+    The main process reports it; `--touch` never marks a damaged file as done.
     """
-    if not workflow.is_main_process or workflow.dag is None or workflow.touch:
-        return
+    markers = []
     for path in [paths] if isinstance(paths, str) else paths:
-        if path in _CHECKED:
+        markers += _markers_of(path)
+        if workflow.touch:
             continue
-        _CHECKED.add(path)
-        damaged = damaged_files(path)
-        for file, why in damaged.items():
-            print(
-                f"granpipe: {file} is damaged ({why}): the job making {path} reruns",
-                file=sys.stderr,
+        if path not in _DAMAGE:
+            _DAMAGE[path] = damaged_files(path)
+            for file, why in _DAMAGE[path].items() if workflow.is_main_process else ():
+                print(
+                    f"granpipe: {file} is damaged ({why}): the job making {path} reruns",
+                    file=sys.stderr,
+                )
+        if _DAMAGE[path]:
+            found = os.stat(path)
+            markers.append(
+                f"{DAMAGED_MARKERS}{path}.{found.st_size}-{found.st_mtime_ns}.mark"
             )
-        if damaged:
-            workflow.dag.forcefiles.add(path)
+    return sorted(set(markers))
 
 
-def checked(paths):
-    """An input function for paths (a list, or a function of the wildcards)
-    that has damaged ones rebuilt first (rebuild_damaged)."""
-
-    def inputs(wildcards):
-        found = paths(wildcards) if callable(paths) else paths
-        rebuild_damaged(found)
-        return found
-
-    return inputs
+def _markers_of(path):
+    """The markers of the damages found earlier in the result at path."""
+    folder = Path(DAMAGED_MARKERS, path).parent
+    if not folder.is_dir():
+        return []
+    return [
+        str(marker) for marker in sorted(folder.glob(f"{Path(path).name}.*-*.mark"))
+    ]
 
 
 def checked_outputs(*patterns):
-    """An input function that reads nothing and has the job's own damaged
-    outputs rebuilt (rebuild_damaged): a batch asked for by name, whose
-    files no other job of the run reads, is checked all the same."""
+    """An input function for a job that writes netCDF results: the markers of
+    its own outputs (patterns of the rule's wildcards) that are damaged
+    (rebuild_damaged), none for whole ones."""
 
     def inputs(wildcards):
-        rebuild_damaged([pattern.format(**wildcards) for pattern in patterns])
-        return []
+        return rebuild_damaged([pattern.format(**wildcards) for pattern in patterns])
 
     return inputs
 

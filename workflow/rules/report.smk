@@ -9,7 +9,7 @@ from granpipe.workflow.sources import source_hash
 rule caption:
     input:
         # a figure's datasets, or the batch files that hold its runs
-        checked(lambda wildcards: PLAN.caption_inputs(wildcards.figure)),
+        lambda wildcards: PLAN.caption_inputs(wildcards.figure),
     output:
         "results/captions/{figure}.rst",
     log:

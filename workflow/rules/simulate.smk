@@ -75,7 +75,7 @@ rule simulate_runs:
 # seeded from the states the replicas found at the previous Gamma.
 rule continuation:
     input:
-        checked(lambda wildcards: sweep_inputs(wildcards)),
+        lambda wildcards: sweep_inputs(wildcards),
         checked_outputs(
             "results/continuation/{study}/{scan}/{direction}/runs.nc",
             "results/continuation/{study}/{scan}/{direction}/summaries.nc",
@@ -109,3 +109,23 @@ rule continuation:
         ),
     script:
         "../scripts/continuation.py"
+
+
+# A damaged result's marker (common.smk, rebuild_damaged): made first, an
+# input of the job that makes the result, so that job reruns in this run.
+localrules:
+    mark_damaged,
+
+
+rule mark_damaged:
+    output:
+        f"{DAMAGED_MARKERS}{{path}}.{{stamp}}.mark",
+    log:
+        "results/logs/mark_damaged/{path}.{stamp}.log",
+    wildcard_constraints:
+        path=r"results/.+\.nc",
+        stamp=r"\d+-\d+",
+    conda:
+        "../envs/granpipe.yaml"
+    shell:
+        "touch {output} && echo 'damaged: {wildcards.path}' > {log}"
