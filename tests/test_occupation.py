@@ -2,6 +2,7 @@
 on synthetic hopping series with known dwells and on a simulated run that switches."""
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -381,6 +382,10 @@ def test_snapshot_distance_and_the_noise_floor():
     j = np.arange(k + 1)
     exact = float(np.sum(scipy.stats.binom.pmf(j, k, p) * np.abs(j / k - p)))   # TV = |p_hat - p| for two levels
     assert occ.snapshot_noise(k, np.array([p, 1 - p])) == pytest.approx(exact, rel=0.05)
+    # a point where no block was read has no noise floor, and says so without a warning
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert math.isnan(occ.snapshot_noise(k, np.zeros(4)))
 
 
 def test_hysteresis_widths_against_the_dwell():

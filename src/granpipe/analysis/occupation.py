@@ -590,7 +590,10 @@ def snapshot_noise(runs: int, occupation: np.ndarray) -> float:
     sqrt(2 p (1 - p) / (pi K)) per level, halved): a snapshot of K runs closer than this
     to the occupation cannot be told from it."""
     p = np.asarray(occupation, float)
-    p = p[np.isfinite(p)] / np.nansum(p)
+    total = np.nansum(p)
+    if not total > 0:
+        return math.nan      # no level read at the point (every block unresolved)
+    p = p[np.isfinite(p)] / total
     return float(0.5 * np.sum(np.sqrt(2.0 * p * (1.0 - p) / (math.pi * runs))))
 
 
