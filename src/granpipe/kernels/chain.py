@@ -49,14 +49,14 @@ def read_flags(bits):
 
 
 @njit(cache=True, inline="always")
-def read_chain(params, fl):
+def read_chain(params, flags):
     """The params array as a Chain, with the flags' effects applied."""
     ramp = params[P_SWITCH] == SWITCH_RAMP
     # (numba builds a tuple from plain values only: every condition before the call)
-    width = params[P_SWITCH_WIDTH] if (fl.dissipation and ramp) else 0.0
-    eta_sep = params[P_ETA_SEP] if fl.dissipation else 1.0
-    amplitude = params[P_AMPLITUDE] if fl.wall_motion else 0.0
-    gravity = params[P_GRAVITY] if fl.gravity else 0.0
+    width = params[P_SWITCH_WIDTH] if (flags.dissipation and ramp) else 0.0
+    eta_sep = params[P_ETA_SEP] if flags.dissipation else 1.0
+    amplitude = params[P_AMPLITUDE] if flags.wall_motion else 0.0
+    gravity = params[P_GRAVITY] if flags.gravity else 0.0
     closed_form = params[P_CLOSED_FORM] > 0.0
     radius = params[P_RADIUS]
     return Chain(

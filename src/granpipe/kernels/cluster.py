@@ -82,22 +82,23 @@ def new_cluster(n):
 
 @njit(cache=True)
 def new_contacts(n):
-    c = np.zeros(n + 1)
-    return Contacts(overlap=c.copy(), rate=c.copy(), root=c.copy(), elastic=c.copy(), force=c.copy())
+    zeros = np.zeros(n + 1)
+    return Contacts(overlap=zeros.copy(), rate=zeros.copy(), root=zeros.copy(), elastic=zeros.copy(),
+                    force=zeros.copy())
 
 
 @njit(cache=True, **NO_REFCOUNT)
-def gather(cs, pair_grain, cl):
+def gather(cs, pair_grain, cluster):
     """Roles, stepped grains, closed and watched contacts from the contacts' phases and
     the closed-form pairs (pair_grain[i] >= 0: grain i is in one)."""
-    n = cl.role.shape[0]
-    role = cl.role
+    n = cluster.role.shape[0]
+    role = cluster.role
     for i in range(n):
         role[i] = PAIR if pair_grain[i] >= 0 else FREE
     n_closed = 0
     for c in range(n + 1):
         if cs[c, CS_PHASE] != PHASE_OPEN:
-            cl.closed[n_closed] = c
+            cluster.closed[n_closed] = c
             n_closed += 1
             if c > 0:
                 role[c - 1] = ACTIVE
@@ -109,18 +110,18 @@ def gather(cs, pair_grain, cl):
     n_stepped = 0
     for i in range(n):
         if role[i] == ACTIVE or role[i] == HALO:
-            cl.stepped[n_stepped] = i
+            cluster.stepped[n_stepped] = i
             n_stepped += 1
     n_watched = 0
     for c in range(n + 1):
         left = role[c - 1] if c > 0 else FREE
         right = role[c] if c < n else FREE
         if (left == ACTIVE or right == ACTIVE) and left != PAIR and right != PAIR:
-            cl.watched[n_watched] = c
+            cluster.watched[n_watched] = c
             n_watched += 1
-    cl.sizes[SZ_STEPPED] = n_stepped
-    cl.sizes[SZ_CLOSED] = n_closed
-    cl.sizes[SZ_WATCHED] = n_watched
+    cluster.sizes[SZ_STEPPED] = n_stepped
+    cluster.sizes[SZ_CLOSED] = n_closed
+    cluster.sizes[SZ_WATCHED] = n_watched
 
 
 @njit(cache=True, inline="always")
@@ -140,92 +141,98 @@ def grain_acceleration(force, i, inv_mass, gravity):
 
 
 @njit(cache=True, inline="always")
-def accelerations(cl, force, acc, inv_mass, gravity):
+def accelerations(cluster, force, acc, inv_mass, gravity):
     """acc [m/s^2] of the stepped grains from the contact forces [N]."""
-    for j in range(cl.sizes[SZ_STEPPED]):
-        i = cl.stepped[j]
+    for j in range(cluster.sizes[SZ_STEPPED]):
+        i = cluster.stepped[j]
         acc[i] = grain_acceleration(force, i, inv_mass, gravity)
 
 
 @njit(cache=True, inline="always")
-def stage_forces(k, cs, cl, x, v, off, vw, force):
+def stage_forces(chain, cs, cluster, x, v, off, vw, force):
     """Forces [N] of the closed contacts at positions x [m] (velocities v [m/s], used
     only inside the ramp's band), walls displaced by off [m] moving at vw [m/s]."""
     n = x.shape[0]
-    for j in range(cl.sizes[SZ_CLOSED]):
-        c = cl.closed[j]
-        d, rate = law.overlap(c, n, x, v, k.radius, k.diameter, k.x_left0 + off, k.x_right0 + off, vw)
+    for j in range(cluster.sizes[SZ_CLOSED]):
+        c = cluster.closed[j]
+        d, rate = law.overlap(c, n, x, v, chain.radius, chain.diameter, chain.x_left0 + off, chain.x_right0 + off,
+                              vw)
         f = 0.0
         if d > 0.0:
-            f = law.eta(cs[c, CS_PHASE], rate, k.eta_sep, k.half_width) * law.elastic_force(
-                law.stiffness_of(c, n, k.k_grain, k.k_wall), d)
+            f = law.eta(cs[c, CS_PHASE], rate, chain.eta_sep, chain.half_width) * law.elastic_force(
+                law.stiffness_of(c, n, chain.k_grain, chain.k_wall), d)
         force[c] = f
 
 
 @njit(cache=True, inline="always")
-def watched_geometry(k, cl, x, v, off, vw, ev):
-    """Overlaps [m] and rates [m/s] of the watched contacts into ev."""
+def watched_geometry(chain, cluster, x, v, off, vw, evaluation):
+    """Overlaps [m] and rates [m/s] of the watched contacts into evaluation."""
     n = x.shape[0]
-    for j in range(cl.sizes[SZ_WATCHED]):
-        c = cl.watched[j]
-        d, rate = law.overlap(c, n, x, v, k.radius, k.diameter, k.x_left0 + off, k.x_right0 + off, vw)
-        ev.overlap[c] = d
-        ev.rate[c] = rate
+    for j in range(cluster.sizes[SZ_WATCHED]):
+        c = cluster.watched[j]
+        d, rate = law.overlap(c, n, x, v, chain.radius, chain.diameter, chain.x_left0 + off, chain.x_right0 + off,
+                              vw)
+        evaluation.overlap[c] = d
+        evaluation.rate[c] = rate
 
 
 @njit(cache=True, inline="always")
-def closed_forces(k, cs, cl, ev):
-    """sqrt of the overlap, F_el and F [N] of the closed contacts from ev's overlaps and rates."""
+def closed_forces(chain, cs, cluster, evaluation):
+    """sqrt of the overlap, F_el and F [N] of the closed contacts from the evaluation's overlaps and rates."""
     n = cs.shape[0] - 1
-    for j in range(cl.sizes[SZ_CLOSED]):
-        c = cl.closed[j]
-        d = ev.overlap[c]
+    for j in range(cluster.sizes[SZ_CLOSED]):
+        c = cluster.closed[j]
+        d = evaluation.overlap[c]
         root = 0.0
         elastic = 0.0
         if d > 0.0:
             root = math.sqrt(d)
-            elastic = law.stiffness_of(c, n, k.k_grain, k.k_wall) * d * root
-        ev.root[c] = root
-        ev.elastic[c] = elastic
-        ev.force[c] = law.eta(cs[c, CS_PHASE], ev.rate[c], k.eta_sep, k.half_width) * elastic
+            elastic = law.stiffness_of(c, n, chain.k_grain, chain.k_wall) * d * root
+        evaluation.root[c] = root
+        evaluation.elastic[c] = elastic
+        eta = law.eta(cs[c, CS_PHASE], evaluation.rate[c], chain.eta_sep, chain.half_width)
+        evaluation.force[c] = eta * elastic
 
 
 @njit(cache=True, **NO_REFCOUNT)
-def evaluate_all(k, cs, x, v, off, vw, start, end, acc, inv_mass):
+def evaluate_all(chain, state, off, vw, start, end, acc, inv_mass):
     """Every contact's overlap, rate and force into start (and end, whose forces the
-    stages overwrite: an open contact's stay 0) and every grain's acceleration, from the
-    state (x, v) with the walls at (off, vw): after an event, and at a period's start,
-    where the step sequence restarts from the state alone."""
+    stages overwrite: an open contact's stay 0) and every grain's acceleration [m/s^2]
+    into acc, from the state (x, v, contacts' phases) with the walls displaced by off
+    [m] moving at vw [m/s]: after an event, and at a period's start, where the step
+    sequence restarts from the state alone."""
+    x, v, cs = state.x, state.v, state.contacts
     n = x.shape[0]
     for c in range(n + 1):
-        d, rate = law.overlap(c, n, x, v, k.radius, k.diameter, k.x_left0 + off, k.x_right0 + off, vw)
+        d, rate = law.overlap(c, n, x, v, chain.radius, chain.diameter, chain.x_left0 + off, chain.x_right0 + off,
+                              vw)
         root = 0.0
         elastic = 0.0
         force = 0.0
         if cs[c, CS_PHASE] != PHASE_OPEN and d > 0.0:
             root = math.sqrt(d)
-            elastic = law.stiffness_of(c, n, k.k_grain, k.k_wall) * d * root
-            force = law.eta(cs[c, CS_PHASE], rate, k.eta_sep, k.half_width) * elastic
-        for ev in (start, end):
-            ev.overlap[c] = d
-            ev.rate[c] = rate
-            ev.root[c] = root
-            ev.elastic[c] = elastic
-            ev.force[c] = force
+            elastic = law.stiffness_of(c, n, chain.k_grain, chain.k_wall) * d * root
+            force = law.eta(cs[c, CS_PHASE], rate, chain.eta_sep, chain.half_width) * elastic
+        for evaluation in (start, end):
+            evaluation.overlap[c] = d
+            evaluation.rate[c] = rate
+            evaluation.root[c] = root
+            evaluation.elastic[c] = elastic
+            evaluation.force[c] = force
     for i in range(n):
-        acc[i] = grain_acceleration(start.force, i, inv_mass, k.gravity)
+        acc[i] = grain_acceleration(start.force, i, inv_mass, chain.gravity)
 
 
 @njit(cache=True, inline="always")
-def keep_end(cl, start, end):
+def keep_end(cluster, start, end):
     """The step's end becomes the next step's start: overlaps and rates of the watched
     contacts, roots and forces of the closed ones."""
-    for j in range(cl.sizes[SZ_WATCHED]):
-        c = cl.watched[j]
+    for j in range(cluster.sizes[SZ_WATCHED]):
+        c = cluster.watched[j]
         start.overlap[c] = end.overlap[c]
         start.rate[c] = end.rate[c]
-    for j in range(cl.sizes[SZ_CLOSED]):
-        c = cl.closed[j]
+    for j in range(cluster.sizes[SZ_CLOSED]):
+        c = cluster.closed[j]
         start.root[c] = end.root[c]
         start.elastic[c] = end.elastic[c]
         start.force[c] = end.force[c]

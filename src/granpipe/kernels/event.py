@@ -33,9 +33,17 @@ Three regimes, side by side:
   duration (:func:`ramp_collision_coefficients`) and are taken only when
   w / u <= 1 / contact_steps: there the energy ratio is exact to ~1e-10 and
   the duration to 5e-4 (w/u)^2 <= 5e-7 at 32 steps, within the integrated
-  contacts' own error (their time integrals of kinetic and elastic energy
-  keep the exact-law values, off by O(w/u) (1 - eta_sep)^2 of one contact's
-  share). Slower pairs are integrated. Width 0 is the exact sign switch.
+  contacts' own error (below 1e-6 at 32 steps:
+  tests/test_event.py::test_collisions_match_closed_form). The only
+  measurement behind both figures is the DOP853 comparison recorded in
+  :func:`ramp_collision_coefficients` (C to 2e-8, duration residual
+  -4.8e-4 (w/u)^2 tau), which no test reruns;
+  tests/test_hard_cases.py::test_ramp_collision_energy_ratio checks that a
+  closed-form pair's energy correction at w/u = 0.03 is within 1e-3 of
+  C (w/u)^2, and no test checks a pair's duration under the ramp. The pairs'
+  time integrals of kinetic and elastic energy keep the exact-law values, off
+  by O(w/u) (1 - eta_sep)^2 of one contact's share (an estimate, untested).
+  Slower pairs are integrated. Width 0 is the exact sign switch.
 
 The driver (:func:`_event_periods`) is compiled without reference counting
 (``NO_REFCOUNT``, see :mod:`granpipe.kernels.compiled`), and so is every array-taking
@@ -69,8 +77,7 @@ from granpipe.kernels.contact import ramp_collision_coefficients
 from granpipe.kernels.flight import fly, next_contact
 from granpipe.kernels.layout import (
     CS_ENTRY_SPEED, CS_MAX_OVERLAP, CS_PHASE, CS_START, KS_NEXT_SAMPLE, KS_TIME, OK, PA_DURATION,
-    PA_ENERGY_START, PA_GRAVITY_WORK, PA_KINETIC_INT, PHASE_BAND, PHASE_COMPRESSION, PHASE_OPEN,
-    RC_STATUS, SC_EVENTS, SC_STEP,
+    PA_KINETIC_INT, PHASE_BAND, PHASE_COMPRESSION, PHASE_OPEN, RC_STATUS, SC_EVENTS, SC_STEP,
 )
 from granpipe.kernels.locate import EV_END, EV_NONE, EV_RELOAD, EV_START, EV_SWITCH, first_event
 from granpipe.kernels.pairs import (
@@ -78,34 +85,46 @@ from granpipe.kernels.pairs import (
     open_pair, pair_window, release_pairs,
 )
 from granpipe.kernels.samples import samples_at_end, samples_in_move
-from granpipe.kernels.step import new_stages, rk4_step, rkn4_step, step_energy, step_size, take_step
+from granpipe.kernels.step import (
+    GRADE_FLOOR_POWER, new_stages, rk4_step, rkn4_step, step_energy, step_size, take_step,
+)
 from granpipe.kernels.walls import ROTATION_MAX, anchor, walls
 
 __all__ = ["run_event", "ramp_collision_coefficients"]
 
-# The wall is interpolated by a cubic over a numerical step: bounding the step
-# by T / STEPS_PER_PERIOD_MIN keeps that error below 1e-9 of the amplitude, and
-# omega h within walls.ROTATION_MAX.
+# A numerical step is at most T / STEPS_PER_PERIOD_MIN. Over a step the wall's
+# part of a wall contact's overlap, A sin(omega t), is interpolated by the
+# step's Hermite cubic (kernels.locate), which errs by at most A (omega h)^4 / 384
+# (Hermite's remainder): 4e-12 A at the longest step, below the 1e-9 A aimed
+# at; and omega h stays within walls.ROTATION_MAX, the range the walls'
+# rotation is exact to rounding over (tests/test_walls.py). Both are bounds,
+# not measurements: no test measures the interpolation error, and nothing
+# tuned 1000 (a longer cap would change results where it binds).
 STEPS_PER_PERIOD_MIN = 1000.0
 assert 2.0 * math.pi / STEPS_PER_PERIOD_MIN <= ROTATION_MAX
 
 # A contact leaves the ramp's band only once the rate is BAND_MARGIN w beyond
-# its edge (eta there is already 1 or eta_sep, so that costs nothing), which
-# keeps a located exit from re-entering at once.
+# its edge (eta there is already 1 or eta_sep, so the force is the same),
+# which keeps a located exit from re-entering at once. Chosen, not measured:
+# no test sets 0.01 (the ramp's tests run with it:
+# tests/test_hard_cases.py::test_ramp_collision_energy_ratio,
+# ::test_touching_start_converges).
 BAND_MARGIN = 0.01
 
 Stepping = namedtuple("Stepping", [
-    "mu_grain", "mass_pair", "root_eta",
+    "mu_grain_kg",      # reduced mass of two grains, m / 2
+    "mass_pair_kg",     # mass of two grains, 2 m
+    "root_eta",         # sqrt(eta_sep)
     "inv_mass",         # 1 / m [1/kg]
     "inv_steps",        # 1 / contact_steps
     "band",             # the ramp has a band (w > 0)
-    "comp_exit",        # compression ends where the rate falls to this [m/s]: w/2, or 0
-    "band_exit",        # a band contact leaves once the rate is beyond +-this [m/s]
-    "reload",           # separation turns back above this rate [m/s]
+    "compression_exit_m_s",  # compression ends where the rate falls to this: w/2, or 0
+    "band_exit_m_s",    # a band contact leaves once the rate is beyond +-this
+    "reload_m_s",       # separation turns back above this rate
     "ramp_c", "ramp_d",  # closed-form pairs under the ramp (ramp_collision_coefficients)
-    "h_cap",            # longest step [s]
-    "min_fraction",     # shortest step near a singular end, in units of the nominal step
-    "amax", "v0",       # the wall's peak acceleration [m/s^2] and speed [m/s]
+    "step_max_s",       # longest step, T / STEPS_PER_PERIOD_MIN
+    "min_fraction",     # shortest graded step, in units of the nominal step (step.GRADE_FLOOR_POWER)
+    "wall_acc_max_m_s2", "wall_speed_max_m_s",  # the wall's peak acceleration A omega^2 and speed A omega
 ])
 """The event integrator's own constants, derived from the Chain once per call."""
 
@@ -113,16 +132,16 @@ Scratch = namedtuple("Scratch", [
     "cluster",          # the grains' roles, stepped grains, closed and watched contacts (kernels.cluster)
     "start", "end",     # the contacts at the step's start and end (cluster.Contacts)
     "stages",           # the step's grain arrays (step.Stages)
-    "entry_scale",      # elastic duration at each contact's entry speed [s]; -1: not yet
+    "entry_duration_s",  # elastic duration at each contact's entry speed; -1: not yet
 ])
 """Per-call work arrays. None carries information across a period boundary:
-entry_scale caches a function of contacts[CS_ENTRY_SPEED] (recomputed bit for
+entry_duration_s caches a function of contacts[CS_ENTRY_SPEED] (recomputed bit for
 bit after a restart); the rest is recomputed from the state at every period's
 start."""
 
 
 @njit(cache=True)
-def run_event(flags, params, state, recordings, period_from, period_to):
+def run_event(flag_bits, params, state, recordings, period_from, period_to):
     """Advance periods [period_from, period_to); see :func:`_event_periods`.
 
     The flags are a runtime argument here, not ``literally`` as in the
@@ -130,42 +149,44 @@ def run_event(flags, params, state, recordings, period_from, period_to):
     (about 15 ms), which would dominate a whole 1000-period event run in 100
     chunks, while the untaken branches cost under a few per cent of a step.
     """
-    fl = read_flags(flags)
-    k = read_chain(params, fl)
+    flags = read_flags(flag_bits)
+    chain = read_chain(params, flags)
     n = state.x.shape[0]
-    return _event_periods(fl, k, _stepping(k), state, recordings, _scratch(n), no_pairs(n),
+    return _event_periods(flags, chain, _stepping(chain), state, recordings, _scratch(n), no_pairs(n),
                           period_from, period_to)
 
 
 @njit(cache=True)
-def _stepping(k):
-    band = k.switch_width > 0.0
+def _stepping(chain):
+    band = chain.switch_width > 0.0
     # separation turns back into the band at its lower edge (ramp), or into compression
     # once the rate exceeds the reload speed (hysteresis, and the ramp at width 0: an
     # isolated collision never turns back, so it is the exact sign switch there, and the
     # guard keeps a contact whose rate the neighbours hold at 0 from an endless
     # sequence of ever shorter switches, which the exact law would ask for)
-    reload = -k.half_width if band else k.reload_speed
-    ramp_c, ramp_d = ramp_collision_coefficients(k.eta_sep) if band else (0.0, 0.0)
-    amp = k.amplitude
-    om = k.omega
-    return Stepping(mu_grain=0.5 * k.mass, mass_pair=2.0 * k.mass, root_eta=math.sqrt(k.eta_sep),
-                    inv_mass=1.0 / k.mass, inv_steps=1.0 / k.contact_steps,
-                    band=band, comp_exit=k.half_width, band_exit=k.half_width + BAND_MARGIN * k.switch_width,
-                    reload=reload, ramp_c=ramp_c, ramp_d=ramp_d, h_cap=k.period / STEPS_PER_PERIOD_MIN,
-                    min_fraction=k.contact_steps ** -0.6, amax=amp * om * om, v0=amp * om)
+    reload = -chain.half_width if band else chain.reload_speed
+    ramp_c, ramp_d = ramp_collision_coefficients(chain.eta_sep) if band else (0.0, 0.0)
+    amp = chain.amplitude
+    om = chain.omega
+    return Stepping(mu_grain_kg=0.5 * chain.mass, mass_pair_kg=2.0 * chain.mass,
+                    root_eta=math.sqrt(chain.eta_sep), inv_mass=1.0 / chain.mass,
+                    inv_steps=1.0 / chain.contact_steps, band=band, compression_exit_m_s=chain.half_width,
+                    band_exit_m_s=chain.half_width + BAND_MARGIN * chain.switch_width, reload_m_s=reload,
+                    ramp_c=ramp_c, ramp_d=ramp_d, step_max_s=chain.period / STEPS_PER_PERIOD_MIN,
+                    min_fraction=chain.contact_steps ** GRADE_FLOOR_POWER, wall_acc_max_m_s2=amp * om * om,
+                    wall_speed_max_m_s=amp * om)
 
 
 @njit(cache=True)
 def _scratch(n):
-    entry_scale = new_contacts(n).overlap
-    entry_scale[:] = -1.0
+    entry_duration_s = new_contacts(n).overlap
+    entry_duration_s[:] = -1.0
     return Scratch(cluster=new_cluster(n), start=new_contacts(n), end=new_contacts(n),
-                   stages=new_stages(n), entry_scale=entry_scale)
+                   stages=new_stages(n), entry_duration_s=entry_duration_s)
 
 
 @njit(cache=True, **NO_REFCOUNT)
-def _event_periods(fl, k, e, state, recordings, w, pairs, period_from, period_to):
+def _event_periods(flags, chain, stepping, state, recordings, scratch, pairs, period_from, period_to):
     """Event-driven integration over whole periods.
 
     state.x, .v: positions [m], velocities [m/s] at time scalars[KS_TIME];
@@ -192,60 +213,59 @@ def _event_periods(fl, k, e, state, recordings, w, pairs, period_from, period_to
     band, sep.   end      the overlap falls through 0             open
     ===========  =======  ======================================  =============
     """
-    x, v, cs = state.x, state.v, state.contacts
+    x, v = state.x, state.v
     n = x.shape[0]
-    per = recordings.per_period
-    cl = w.cluster
+    per_period = recordings.per_period
+    cluster = scratch.cluster
     t = state.scalars[KS_TIME]
     x_sum = 0.0                      # positions summed at the period's start [m] (gravity work)
     stalled = 0                      # moves in a row that left t unchanged (the progress guard)
 
     for p in range(period_from, period_to):
-        t_period_end = min((p + 1) * k.period, k.end_time)
+        t_period_end = min((p + 1) * chain.period, chain.end_time)
         # (sin, cos) of omega t, kept up to date: exact here and at events and flights
-        sin_t, cos_t = anchor(t, k.omega, fl.wall_motion)
-        _restart(k, e, state, w, pairs, sin_t, cos_t)
-        t_free, c_free = next_contact(k, fl.wall_motion, x, v, cl.role, t, t_period_end)
-        if fl.energy:
-            per[p, PA_ENERGY_START] = _chain_energy(k, x, v, w.start)
-            if fl.gravity:
-                x_sum = rec.position_sum(x)
+        sin_t, cos_t = anchor(t, chain.omega, flags.wall_motion)
+        _restart(chain, stepping, state, scratch, pairs, sin_t, cos_t)
+        t_free, c_free = next_contact(chain, flags.wall_motion, x, v, cluster.role, t, t_period_end)
+        energy_J = _chain_energy(chain, x, v, scratch.start) if flags.energy else 0.0
+        x_sum = rec.open_period(flags, state, recordings, p, energy_J)
         while t < t_period_end:
             t_loop = pr.tic()
-            recording = t >= k.record_from
-            horizon, cf_horizon = _horizons(fl, k, state, pairs, t, t_period_end)
+            recording = t >= chain.record_from
+            horizon, cf_horizon = _horizons(pairs, t_period_end)
             limit = min(horizon, t_free)
             t_part = pr.tic()
-            if cl.sizes[SZ_STEPPED] == 0 or t_free <= t:
+            if cluster.sizes[SZ_STEPPED] == 0 or t_free <= t:
                 # ---- free flight to the next contact among flying grains, exactly ----
                 t_new = max(limit, t)
                 event_kind = EV_NONE
                 event_c = -1
                 event_target = PHASE_OPEN
-                if fl.trajectory and state.scalars[KS_NEXT_SAMPLE] < t_new:
-                    samples_in_move(fl, k, e, state, recordings, cl.role, pairs, w.stages, t, t_new, 0.0, False)
-                ke_int = fly(k, x, v, w.stages.acc, cl.role, t_new - t)
-                if fl.energy:
-                    per[p, PA_KINETIC_INT] += ke_int
-                    per[p, PA_DURATION] += t_new - t
-                sin_t, cos_t = anchor(t_new, k.omega, fl.wall_motion)
+                if flags.trajectory and state.scalars[KS_NEXT_SAMPLE] < t_new:
+                    samples_in_move(flags, chain, stepping, state, recordings, cluster.role, pairs, scratch.stages,
+                                    t, t_new, 0.0, False)
+                ke_int = fly(chain, x, v, scratch.stages.acc, cluster.role, t_new - t)
+                if flags.energy:
+                    per_period[p, PA_KINETIC_INT] += ke_int
+                    per_period[p, PA_DURATION] += t_new - t
+                sin_t, cos_t = anchor(t_new, chain.omega, flags.wall_motion)
                 pr.count(pr.C_FLIGHTS, 1)
                 t_part = pr.toc(pr.P_FLIGHT, t_part)
             else:
                 # ---- a step of the clusters, retaken to its first event; the rest flies ----
                 t_new, h, event_c, event_kind, event_target, sin1, cos1 = _step_to_first_event(
-                    fl, k, e, state, w, t, limit, sin_t, cos_t)
-                if fl.trajectory and state.scalars[KS_NEXT_SAMPLE] < t_new:
-                    _sample_step(fl, k, e, state, recordings, w, pairs, t, t_new, h)
-                if not _advance_step(fl, k, e, state, recordings, w, t_new, h, sin_t, cos_t, sin1, cos1,
-                                     recording, p):
+                    flags, chain, stepping, state, scratch, t, limit, sin_t, cos_t)
+                if flags.trajectory and state.scalars[KS_NEXT_SAMPLE] < t_new:
+                    _sample_step(flags, chain, stepping, state, recordings, scratch, pairs, t, t_new, h)
+                if not _advance_step(flags, chain, stepping, state, recordings, scratch, t_new, h, sin_t, cos_t,
+                                     sin1, cos1, recording, p):
                     state.scalars[KS_TIME] = t_new
                     return recordings.counts[RC_STATUS]
                 sin_t, cos_t = sin1, cos1
                 t_part = pr.tic()
             refresh = t_new == t_free    # the flights' next contact is reached
             stalled = stalled + 1 if t_new <= t else 0
-            if rec.stalled(recordings, stalled, k.stall_moves, p, t):
+            if rec.stalled(recordings, stalled, chain.stall_moves, p, t):
                 state.scalars[KS_TIME] = t
                 return recordings.counts[RC_STATUS]
             if refresh and event_kind == EV_NONE and c_free >= 0:
@@ -254,41 +274,38 @@ def _event_periods(fl, k, e, state, recordings, w, pairs, period_from, period_to
             t = t_new
             if event_kind != EV_NONE:
                 state.counters[SC_EVENTS] += 1
-                sin_t, cos_t = anchor(t, k.omega, fl.wall_motion)
-                off, vw, _ = walls(sin_t, cos_t, k.amplitude, k.omega)
-                _apply_event(fl, k, e, state, recordings, w, pairs, event_c, event_kind, event_target, t,
-                             recording, cf_horizon, off, vw)
+                sin_t, cos_t = anchor(t, chain.omega, flags.wall_motion)
+                off, vw, _ = walls(sin_t, cos_t, chain.amplitude, chain.omega)
+                _apply_event(flags, chain, stepping, state, recordings, scratch, pairs, event_c, event_kind,
+                             event_target, t, recording, cf_horizon, off, vw)
                 refresh = True
                 t_part = pr.toc(pr.P_EVENTS, t_part)
-            released = release_pairs(fl, k, e, state, recordings, pairs, t, p)
+            released = release_pairs(flags, chain, stepping, state, recordings, pairs, t, p)
             t_part = pr.toc(pr.P_PAIRS_RELEASE, t_part)
             if released or refresh:
-                _restart(k, e, state, w, pairs, sin_t, cos_t)
+                _restart(chain, stepping, state, scratch, pairs, sin_t, cos_t)
                 t_part = pr.toc(pr.P_RESTART, t_part)
-                t_free, c_free = next_contact(k, fl.wall_motion, x, v, cl.role, t, t_period_end)
+                t_free, c_free = next_contact(chain, flags.wall_motion, x, v, cluster.role, t, t_period_end)
                 pr.toc(pr.P_NEXT_CONTACT, t_part)
             if recordings.counts[RC_STATUS] != OK:
                 state.scalars[KS_TIME] = t
                 return recordings.counts[RC_STATUS]
             pr.toc(pr.P_LOOP, t_loop)
-        if fl.energy and fl.gravity:
-            # the work of a constant force: m g times the displacement, exactly (no
-            # closed-form pair is open at a period's start or end)
-            per[p, PA_GRAVITY_WORK] = k.mass * k.gravity * (rec.position_sum(x) - x_sum)
-        # once a period: a non-finite state stops the run
-        if not rec.all_finite(recordings, x, v, t):
+        # gravity's work from the positions alone (no closed-form pair is open at a
+        # period's start or end); a non-finite state stops the run
+        if not rec.close_period(flags, chain, state, recordings, p, x_sum, t):
             state.scalars[KS_TIME] = t
             return recordings.counts[RC_STATUS]
     state.scalars[KS_TIME] = t
     for i in range(n):
-        state.a[i] = w.stages.acc[i]
-    if fl.trajectory:
-        samples_at_end(fl, k, e, state, recordings, cl.role, pairs, w.stages, t)
+        state.a[i] = scratch.stages.acc[i]
+    if flags.trajectory:
+        samples_at_end(flags, chain, stepping, state, recordings, cluster.role, pairs, scratch.stages, t)
     return recordings.counts[RC_STATUS]
 
 
 @njit(cache=True, inline="always")
-def _horizons(fl, k, state, pairs, t, t_period_end):
+def _horizons(pairs, t_period_end):
     """(how far the next move may go, how far a closed-form pair starting now may
     last) [s]: the period's end and any open pair's end; the period's end. Trajectory
     samples bound nothing: they are read off the moves (kernels.samples)."""
@@ -296,40 +313,41 @@ def _horizons(fl, k, state, pairs, t, t_period_end):
 
 
 @njit(cache=True, inline="always")
-def _sample_step(fl, k, e, state, recordings, w, pairs, t, t_new, h):
-    """The trajectory samples due in [t, t_new) of the step just taken (w.stages,
-    w.end): its end's forces and accelerations first, as _advance_step computes them
+def _sample_step(flags, chain, stepping, state, recordings, scratch, pairs, t, t_new, h):
+    """The trajectory samples due in [t, t_new) of the step just taken (scratch.stages,
+    scratch.end): its end's forces and accelerations first, as _advance_step computes them
     next from the same values."""
-    closed_forces(k, state.contacts, w.cluster, w.end)
-    accelerations(w.cluster, w.end.force, w.stages.acc_end, e.inv_mass, k.gravity)
-    samples_in_move(fl, k, e, state, recordings, w.cluster.role, pairs, w.stages, t, t_new, h, True)
+    closed_forces(chain, state.contacts, scratch.cluster, scratch.end)
+    accelerations(scratch.cluster, scratch.end.force, scratch.stages.acc_end, stepping.inv_mass, chain.gravity)
+    samples_in_move(flags, chain, stepping, state, recordings, scratch.cluster.role, pairs, scratch.stages,
+                    t, t_new, h, True)
 
 
 @njit(cache=True, inline="always")
-def _restart(k, e, state, w, pairs, sin_t, cos_t):
+def _restart(chain, stepping, state, scratch, pairs, sin_t, cos_t):
     """Roles and lists of the cluster, every contact's force and every grain's
     acceleration, from the state and the walls at (sin_t, cos_t)."""
-    off, vw, _ = walls(sin_t, cos_t, k.amplitude, k.omega)
-    gather(state.contacts, pairs.grain, w.cluster)
-    evaluate_all(k, state.contacts, state.x, state.v, off, vw, w.start, w.end, w.stages.acc, e.inv_mass)
+    off, vw, _ = walls(sin_t, cos_t, chain.amplitude, chain.omega)
+    gather(state.contacts, pairs.grain, scratch.cluster)
+    evaluate_all(chain, state, off, vw, scratch.start, scratch.end, scratch.stages.acc, stepping.inv_mass)
 
 
 @njit(cache=True, inline="always")
-def _step_to_first_event(fl, k, e, state, w, t, limit, sin0, cos0):
+def _step_to_first_event(flags, chain, stepping, state, scratch, t, limit, sin0, cos0):
     """One RKN4 (RK4 in the ramp's band) step of the stepped grains from t towards
     ``limit``, retaken to the first event of a watched contact inside it: (t_new, h,
     contact, event, next phase, (sin, cos) of omega t_new); the step's end in
-    w.stages (x1, v1) and the watched contacts' overlaps and rates in w.end."""
-    x, v, cs = state.x, state.v, state.contacts
-    cl = w.cluster
+    scratch.stages (x1, v1) and the watched contacts' overlaps and rates in scratch.end."""
+    cs = state.contacts
+    cluster = scratch.cluster
     t_part = pr.tic()
-    _, _, aw = walls(sin0, cos0, k.amplitude, k.omega)
-    h, any_band = step_size(k, e, cs, cl, w.start, w.entry_scale, w.stages.acc, aw)
+    _, _, aw = walls(sin0, cos0, chain.amplitude, chain.omega)
+    h, any_band = step_size(chain, stepping, state, scratch, aw)
     t_part = pr.toc(pr.P_STEP_SIZE, t_part)
     if pr.PROFILE:
-        n_closed = cl.sizes[SZ_CLOSED]
+        n_closed = cluster.sizes[SZ_CLOSED]
         pr.count(pr.C_STEPS_1 if n_closed == 1 else (pr.C_STEPS_2 if n_closed == 2 else pr.C_STEPS_3), 1)
-        pr.count(pr.C_STEPPED_GRAINS, cl.sizes[SZ_STEPPED])
+        pr.count(pr.C_STEPPED_GRAINS, cluster.sizes[SZ_STEPPED])
         pr.count(pr.C_BAND, 1 if any_band else 0)
     t_new = t + h if t + h < limit else limit
     h = t_new - t
@@ -338,18 +356,18 @@ def _step_to_first_event(fl, k, e, state, w, t, limit, sin0, cos0):
     event_target = PHASE_OPEN
     for attempt in range(2):
         if any_band:
-            sin1, cos1 = rk4_step(k, e, cs, cl, w.stages, w.end, x, v, sin0, cos0, h)
+            sin1, cos1 = rk4_step(chain, stepping, state, scratch, sin0, cos0, h)
         else:
-            sin1, cos1 = rkn4_step(k, e, cs, cl, w.stages, w.end, x, v, sin0, cos0, h)
+            sin1, cos1 = rkn4_step(chain, stepping, state, scratch, sin0, cos0, h)
         state.counters[SC_STEP] += 1
         t_part = pr.toc(pr.P_STEPPING, t_part)
-        off1, vw1, _ = walls(sin1, cos1, k.amplitude, k.omega)
-        watched_geometry(k, cl, w.stages.x1, w.stages.v1, off1, vw1, w.end)
+        off1, vw1, _ = walls(sin1, cos1, chain.amplitude, chain.omega)
+        watched_geometry(chain, cluster, scratch.stages.x1, scratch.stages.v1, off1, vw1, scratch.end)
         if attempt == 1:
             t_part = pr.toc(pr.P_LOCATE, t_part)
             break
-        best, best_c, best_kind, best_target = first_event(cs, cl, w.start, w.end, h, fl.dissipation, e.band,
-                                                           e.comp_exit, e.band_exit, e.reload)
+        best, best_c, best_kind, best_target = first_event(cs, cluster, scratch.start, scratch.end, h,
+                                                           flags.dissipation, stepping)
         t_part = pr.toc(pr.P_LOCATE, t_part)
         if best > 1.0:
             break
@@ -363,38 +381,39 @@ def _step_to_first_event(fl, k, e, state, w, t, limit, sin0, cos0):
 
 
 @njit(cache=True, inline="always")
-def _advance_step(fl, k, e, state, recordings, w, t_new, h, sin0, cos0, sin1, cos1, recording, p):
+def _advance_step(flags, chain, stepping, state, recordings, scratch, t_new, h, sin0, cos0, sin1, cos1,
+                  recording, p):
     """The step's end becomes the state: forces and accelerations there, the overlap
     guard, energy integrals and recorders with the phases of the step, the stepped
     grains moved and the others flown. False if the overlap guard stopped the run."""
     cs = state.contacts
-    cl, st = w.cluster, w.stages
+    cluster, stages = scratch.cluster, scratch.stages
     t_part = pr.tic()
-    closed_forces(k, cs, cl, w.end)
-    accelerations(cl, w.end.force, st.acc_end, e.inv_mass, k.gravity)
-    if not _within_overlap_limit(k, cs, cl, w.end, t_new, recordings):
+    closed_forces(chain, cs, cluster, scratch.end)
+    accelerations(cluster, scratch.end.force, stages.acc_end, stepping.inv_mass, chain.gravity)
+    if not _within_overlap_limit(chain, cs, cluster, scratch.end, t_new, recordings):
         return False
     t_part = pr.toc(pr.P_STEP_END, t_part)
-    if fl.energy:
-        _, vw, aw = walls(sin0, cos0, k.amplitude, k.omega)
-        _, vw1, aw1 = walls(sin1, cos1, k.amplitude, k.omega)
-        step_energy(k, e, cs, cl, st, w.start, w.end, state.v, h, vw, aw, vw1, aw1, recordings.per_period, p)
+    if flags.energy:
+        _, vw, aw = walls(sin0, cos0, chain.amplitude, chain.omega)
+        _, vw1, aw1 = walls(sin1, cos1, chain.amplitude, chain.omega)
+        step_energy(chain, state, scratch, h, vw, aw, vw1, aw1, recordings.per_period, p)
     t_part = pr.toc(pr.P_ENERGY, t_part)
-    _follow_step(fl, k, state, recordings, w, t_new, recording)
+    _follow_step(flags, chain, state, recordings, scratch, t_new, recording)
     t_part = pr.toc(pr.P_RECORDERS, t_part)
-    take_step(cl, st, state.x, state.v)
-    keep_end(cl, w.start, w.end)
+    take_step(cluster, stages, state.x, state.v)
+    keep_end(cluster, scratch.start, scratch.end)
     # the free grains' kinetic energy follows the stepped grains' (step_energy) into
     # the period's integral, as it always has: the same sum in the same order
-    ke_int = fly(k, state.x, state.v, st.acc, cl.role, h)
-    if fl.energy:
+    ke_int = fly(chain, state.x, state.v, stages.acc, cluster.role, h)
+    if flags.energy:
         recordings.per_period[p, PA_KINETIC_INT] += ke_int
     pr.toc(pr.P_ADVANCE, t_part)
     return True
 
 
 @njit(cache=True, inline="always")
-def _chain_energy(k, x, v, contacts):
+def _chain_energy(chain, x, v, contacts):
     """Kinetic plus stored elastic energy [J] of the chain, from an evaluation of
     every contact (cluster.evaluate_all)."""
     kinetic = 0.0
@@ -404,62 +423,63 @@ def _chain_energy(k, x, v, contacts):
     for c in range(x.shape[0] + 1):
         if contacts.elastic[c] > 0.0:
             elastic += law.stored_energy_at(contacts.elastic[c], contacts.overlap[c])
-    return 0.5 * k.mass * kinetic + elastic
+    return 0.5 * chain.mass * kinetic + elastic
 
 
 @njit(cache=True, inline="always")
-def _within_overlap_limit(k, cs, cl, end, t, recordings):
+def _within_overlap_limit(chain, cs, cluster, end, t, recordings):
     """False (and the run failed) if a closed contact's overlap passed
     integration.max_overlap_fraction."""
     n = cs.shape[0] - 1
-    for j in range(cl.sizes[SZ_CLOSED]):
-        c = cl.closed[j]
-        if end.overlap[c] > k.overlap_limit:
-            rec.overlap_fault(recordings, c, n, end.overlap[c], k.diameter, t)
+    for j in range(cluster.sizes[SZ_CLOSED]):
+        c = cluster.closed[j]
+        if end.overlap[c] > chain.overlap_limit:
+            rec.overlap_fault(recordings, c, n, end.overlap[c], chain.diameter, t)
             return False
     return True
 
 
 @njit(cache=True, inline="always")
-def _follow_step(fl, k, state, recordings, w, t, recording):
-    """Feed the step's end (time t, forces w.end.force) to the episode and impact recorders."""
+def _follow_step(flags, chain, state, recordings, scratch, t, recording):
+    """Feed the step's end (time t, forces scratch.end.force) to the episode and impact recorders."""
     cs = state.contacts
     n = cs.shape[0] - 1
-    cl = w.cluster
-    if fl.episodes:
-        for j in range(cl.sizes[SZ_CLOSED]):
-            c = cl.closed[j]
-            rec.follow_episode(cs, c, t, w.end.force[c], w.end.overlap[c])
-    if fl.impacts:
-        rec.follow_wall_force(state.detectors, 0, t, w.end.force[0], k.drop_ratio, recording, recordings)
-        rec.follow_wall_force(state.detectors, 1, t, w.end.force[n], k.drop_ratio, recording, recordings)
+    cluster = scratch.cluster
+    if flags.episodes:
+        for j in range(cluster.sizes[SZ_CLOSED]):
+            c = cluster.closed[j]
+            rec.follow_episode(cs, c, t, scratch.end.force[c], scratch.end.overlap[c])
+    if flags.impacts:
+        rec.follow_walls(state.detectors, t, scratch.end.force[0], scratch.end.force[n], chain.drop_ratio,
+                         recording, recordings)
 
 
 @njit(cache=True, inline="always")
-def _apply_event(fl, k, e, state, recordings, w, pairs, c, kind, target, t, recording, cf_horizon,
-                 w_off, w_vel):
+def _apply_event(flags, chain, stepping, state, recordings, scratch, pairs, c, kind, target, t, recording,
+                 cf_horizon, off, vw):
     """Contact c's event at t [s]: a start (integrated, or a closed-form pair if it
-    qualifies), a switch or reload to phase ``target``, or an end."""
+    qualifies and ends by cf_horizon [s]), a switch or reload to phase ``target``, or an
+    end; the walls displaced by off [m] moving at vw [m/s]."""
     x, v, cs = state.x, state.v, state.contacts
     n = x.shape[0]
-    dl, rt = law.overlap(c, n, x, v, k.radius, k.diameter, k.x_left0 + w_off, k.x_right0 + w_off, w_vel)
+    dl, rt = law.overlap(c, n, x, v, chain.radius, chain.diameter, chain.x_left0 + off, chain.x_right0 + off, vw)
     if kind == EV_START:
         tau = -1.0
         # under the ramp, only pairs fast enough for the leading-order corrections
-        if k.closed_form and 0 < c < n and rt > 0.0 and k.switch_width * k.contact_steps <= rt:
+        if chain.closed_form and 0 < c < n and rt > 0.0 and chain.switch_width * chain.contact_steps <= rt:
             t_part = pr.tic()
-            tau = pair_window(c, t, rt, cf_horizon, x, v, cs, pairs.grain, k, e, fl.wall_motion)
+            tau = pair_window(c, t, rt, cf_horizon, state, pairs, chain, stepping, flags.wall_motion)
             pr.toc(pr.P_PAIR_WINDOW, t_part)
         if pr.PROFILE:
             pr.count(pr.C_EV_START, 1)
-            pr.count(_start_reason(k, c, n, rt, tau), 1)
+            pr.count(_start_reason(chain, c, n, rt, tau), 1)
         if tau > 0.0:
-            open_pair(c, t, tau, rt, x, v, pairs, k, e)
+            open_pair(c, t, tau, rt, state, pairs, chain, stepping)
         else:
             # a slow start (grazing, touching) begins inside the ramp's band
-            cs[c, CS_PHASE] = PHASE_BAND if e.band and rt <= k.half_width else PHASE_COMPRESSION
-            w.entry_scale[c] = -1.0
-            if fl.episodes:
+            cs[c, CS_PHASE] = PHASE_BAND if stepping.band and rt <= chain.half_width else PHASE_COMPRESSION
+            scratch.entry_duration_s[c] = -1.0
+            if flags.episodes:
                 rec.open_episode(cs, c, t, rt)
             else:
                 cs[c, CS_ENTRY_SPEED] = rt
@@ -468,24 +488,24 @@ def _apply_event(fl, k, e, state, recordings, w, pairs, c, kind, target, t, reco
         pr.count(pr.C_EV_SWITCH if kind == EV_SWITCH else pr.C_EV_RELOAD, 1)
     elif kind == EV_END:
         pr.count(pr.C_EV_END, 1)
-        if fl.episodes:
+        if flags.episodes:
             # a contact that only touched (no overlap) is no episode, as in the reference
-            rec.close_episode(cs, c, t, -rt, recording and cs[c, CS_START] >= k.record_from
+            rec.close_episode(cs, c, t, -rt, recording and cs[c, CS_START] >= chain.record_from
                               and cs[c, CS_MAX_OVERLAP] > 0.0, recordings)
         else:
             cs[c, CS_PHASE] = PHASE_OPEN
 
 
 @njit(cache=True, inline="always")
-def _start_reason(k, c, n, rt, tau):
+def _start_reason(chain, c, n, rt, tau):
     """The probes' count slot of a contact start: closed form, or why it is integrated."""
     if tau > 0.0:
         return pr.C_CLOSED_FORM
     if c == 0 or c == n:
         return pr.C_WALL
-    if not k.closed_form:
+    if not chain.closed_form:
         return pr.C_NO_CLOSED_FORM
-    if tau == NO_PAIR_OVERLAP and rt > 0.0 and k.switch_width * k.contact_steps <= rt:
+    if tau == NO_PAIR_OVERLAP and rt > 0.0 and chain.switch_width * chain.contact_steps <= rt:
         return pr.C_OVERLAP_LIMIT
     if tau == NO_PAIR_HORIZON:
         return pr.C_HORIZON

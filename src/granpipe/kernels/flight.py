@@ -24,7 +24,7 @@ MAX_JUMPS = 200
 
 
 @njit(cache=True, inline="always")
-def next_contact(k, wall_motion, x, v, role, t, horizon):
+def next_contact(chain, wall_motion, x, v, role, t, horizon):
     """(time [s], contact) of the first contact that starts in [t, horizon] among those
     whose grains fly (no side active or in a closed-form pair: kernels.cluster's roles);
     contact -1 if none does."""
@@ -36,7 +36,7 @@ def next_contact(k, wall_motion, x, v, role, t, horizon):
             continue
         closing = v[c - 1] - v[c]
         if closing > 0.0:
-            gap = x[c] - x[c - 1] - k.diameter
+            gap = x[c] - x[c - 1] - chain.diameter
             tc = t + max(gap, 0.0) / closing
             if tc < t_new:
                 t_new = tc
@@ -46,9 +46,9 @@ def next_contact(k, wall_motion, x, v, role, t, horizon):
         if not is_watched_by_flight(role, c, n):
             continue
         i = 0 if side == 0 else n - 1
-        tw, touches = wall_contact_time(side, x[i], v[i], t, t_new, k.gravity, k.radius,
-                                        k.x_left0 if side == 0 else k.x_right0,
-                                        k.amplitude, k.omega, wall_motion)
+        tw, touches = wall_contact_time(side, x[i], v[i], t, t_new, chain.gravity, chain.radius,
+                                        chain.x_left0 if side == 0 else chain.x_right0,
+                                        chain.amplitude, chain.omega, wall_motion)
         if tw < t_new:
             t_new = tw
             event_c = c if touches else -1
@@ -58,10 +58,10 @@ def next_contact(k, wall_motion, x, v, role, t, horizon):
 
 
 @njit(cache=True, inline="always")
-def fly(k, x, v, acc, role, dt):
+def fly(chain, x, v, acc, role, dt):
     """Move the free grains exactly over dt [s]; returns their int (m/2) v^2 dt [J s]
     over the flight, exactly (one pass over the chain for both)."""
-    g = k.gravity
+    g = chain.gravity
     ke_int = 0.0
     for i in range(x.shape[0]):
         if role[i] == FREE:
@@ -69,7 +69,7 @@ def fly(k, x, v, acc, role, dt):
             x[i] += v[i] * dt + 0.5 * g * dt * dt
             v[i] += g * dt
             acc[i] = g
-    return 0.5 * k.mass * ke_int
+    return 0.5 * chain.mass * ke_int
 
 
 @njit(cache=True)

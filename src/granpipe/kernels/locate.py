@@ -139,10 +139,15 @@ def _stays_below(q0, q1, q2):
 
 
 @njit(cache=True, inline="always")
-def contact_event(phase, d0, r0, d1, r1, h, dissipation, band, comp_exit, band_exit, reload):
+def contact_event(phase, d0, r0, d1, r1, h, dissipation, stepping):
     """(th, event, phase after it) of the first event of a contact in a step of
     length h [s] from overlap d0 [m], rate r0 [m/s] to d1, r1; th = NOT_IN_STEP if
-    none (the transitions: :func:`granpipe.kernels.event._event_periods`)."""
+    none (the transitions: :func:`granpipe.kernels.event._event_periods`; the rate
+    levels from ``stepping``, :class:`granpipe.kernels.event.Stepping`)."""
+    band = stepping.band
+    comp_exit = stepping.compression_exit_m_s
+    band_exit = stepping.band_exit_m_s
+    reload = stepping.reload_m_s
     b0 = d0
     b1 = h * r0
     b2 = -3.0 * d0 - 2.0 * h * r0 + 3.0 * d1 - h * r1
@@ -190,7 +195,7 @@ def contact_event(phase, d0, r0, d1, r1, h, dissipation, band, comp_exit, band_e
 
 
 @njit(cache=True, inline="always")
-def first_event(cs, cl, start, end, h, dissipation, band, comp_exit, band_exit, reload):
+def first_event(cs, cluster, start, end, h, dissipation, stepping):
     """The step's first event among the watched contacts (kernels.cluster): (th in
     [0, 1] or NOT_IN_STEP, contact, event, next phase), from the overlaps and rates at
     the step's start and end."""
@@ -198,10 +203,10 @@ def first_event(cs, cl, start, end, h, dissipation, band, comp_exit, band_exit, 
     best_c = -1
     best_kind = EV_NONE
     best_target = PHASE_OPEN
-    for j in range(cl.sizes[SZ_WATCHED]):
-        c = cl.watched[j]
+    for j in range(cluster.sizes[SZ_WATCHED]):
+        c = cluster.watched[j]
         th, kind, target = contact_event(cs[c, CS_PHASE], start.overlap[c], start.rate[c], end.overlap[c],
-                                         end.rate[c], h, dissipation, band, comp_exit, band_exit, reload)
+                                         end.rate[c], h, dissipation, stepping)
         if th < best:
             best = th
             best_c = c

@@ -59,7 +59,7 @@ def no_pairs(n):
 
 
 @njit(cache=True, **NO_REFCOUNT)
-def pair_window(c, t, u, horizon, x, v, cs, cf_grain, k, e, wall_motion):
+def pair_window(c, t, u, horizon, state, pairs, chain, stepping, wall_motion):
     """Duration [s] of contact c = (c-1, c), starting at t [s] at approach speed
     u [m/s], if it can be resolved in closed form before ``horizon``, else why not
     (a NO_PAIR_* code, negative).
@@ -72,24 +72,26 @@ def pair_window(c, t, u, horizon, x, v, cs, cf_grain, k, e, wall_motion):
     speed and acceleration bounds), so its flight is exact. All bounds are
     concave or linear in s, so checking both ends of the window suffices.
     """
+    x, v, cs = state.x, state.v, state.contacts
+    cf_grain = pairs.grain
     n = x.shape[0]
-    m = k.mass
-    radius = k.radius
-    diameter = k.diameter
-    x_left0 = k.x_left0
-    x_right0 = k.x_right0
-    g = k.gravity
-    if law.peak_overlap(k.k_grain, e.mu_grain, u) > k.overlap_limit:
+    m = chain.mass
+    radius = chain.radius
+    diameter = chain.diameter
+    x_left0 = chain.x_left0
+    x_right0 = chain.x_right0
+    g = chain.gravity
+    if law.peak_overlap(chain.k_grain, stepping.mu_grain_kg, u) > chain.overlap_limit:
         return NO_PAIR_OVERLAP
-    tau = law.collision_duration(k.k_grain, e.mu_grain, u, k.eta_sep)
+    tau = law.collision_duration(chain.k_grain, stepping.mu_grain_kg, u, chain.eta_sep)
     if t + tau >= horizon:
         return NO_PAIR_HORIZON
     # the neighbours' contacts with the pair and with their other side must be open
     for cc in range(max(c - 2, 0), min(c + 2, n) + 1):
         if cc != c and cs[cc, CS_PHASE] != PHASE_OPEN:
             return NO_PAIR_NEIGHBOUR_CLOSED
-    # speed bound: no grain holds more than the chain's energy, plus 2 v0 from a wall bounce
-    off, vw, _ = wall_offset(t, k.amplitude, k.omega, wall_motion)
+    # speed bound: no grain holds more than the chain's energy, plus twice the wall's peak speed from a bounce
+    off, vw, _ = wall_offset(t, chain.amplitude, chain.omega, wall_motion)
     energy2 = 0.0                         # twice the energy per unit mass [m^2/s^2]
     for i in range(n):
         energy2 += v[i] * v[i]
@@ -98,11 +100,11 @@ def pair_window(c, t, u, horizon, x, v, cs, cf_grain, k, e, wall_motion):
             dl, _ = law.overlap(cc, n, x, v, radius, diameter, x_left0 + off, x_right0 + off, vw)
             if dl > 0.0:
                 # as if every contact were as stiff as a wall's
-                energy2 += 2.0 * law.stored_energy(k.k_wall, dl) / m
-    vb = math.sqrt(energy2) + 2.0 * e.v0 + abs(g) * tau
+                energy2 += 2.0 * law.stored_energy(chain.k_wall, dl) / m
+    vb = math.sqrt(energy2) + 2.0 * stepping.wall_speed_max_m_s + abs(g) * tau
     xcm = 0.5 * (x[c - 1] + x[c])
     vcm = 0.5 * (v[c - 1] + v[c])
-    curv = abs(g) + e.amax
+    curv = abs(g) + stepping.wall_acc_max_m_s2
     for side in range(2):
         # lower bounds of the gaps between the pair and its neighbour, at s = 0 and s = tau
         if side == 0:
@@ -149,17 +151,19 @@ def pair_window(c, t, u, horizon, x, v, cs, cf_grain, k, e, wall_motion):
 
 
 @njit(cache=True, inline="always")
-def open_pair(c, t, tau, speed, x, v, pairs, k, e):
+def open_pair(c, t, tau, speed, state, pairs, chain, stepping):
     """Start the closed-form pair of contact c at t [s], approach speed [m/s],
     lasting tau [s] under the exact law."""
-    pairs.ratio[c] = k.eta_sep
-    if e.band:
+    x, v = state.x, state.v
+    pairs.ratio[c] = chain.eta_sep
+    if stepping.band:
         # the ramp's leading-order corrections (contact.ramp_collision_coefficients):
         # duration (shorter: D < 0, so the window proven above still holds)
         # and energy ratio
-        dmax = law.peak_overlap(k.k_grain, e.mu_grain, speed)
-        tau += law.ramp_duration_shift(e.ramp_d, e.mu_grain, k.switch_width, k.k_grain, dmax)
-        pairs.ratio[c] += e.ramp_c * (k.switch_width / speed) ** 2
+        dmax = law.peak_overlap(chain.k_grain, stepping.mu_grain_kg, speed)
+        tau += law.ramp_duration_shift(stepping.ramp_d, stepping.mu_grain_kg, chain.switch_width, chain.k_grain,
+                                       dmax)
+        pairs.ratio[c] += stepping.ramp_c * (chain.switch_width / speed) ** 2
     pairs.end[c] = t + tau
     pairs.soonest[0] = min(pairs.soonest[0], pairs.end[c])
     pairs.start[c] = t
@@ -171,7 +175,7 @@ def open_pair(c, t, tau, speed, x, v, pairs, k, e):
 
 
 @njit(cache=True, inline="always")
-def release_pairs(fl, k, e, state, recordings, pairs, t, p):
+def release_pairs(flags, chain, stepping, state, recordings, pairs, t, p):
     """Let every pair that has ended by t leave: grains at their exit state, the
     collision's energy integrals into period p, its episode recorded. Returns
     whether one did (the grains fly again)."""
@@ -179,7 +183,7 @@ def release_pairs(fl, k, e, state, recordings, pairs, t, p):
         return False
     x, v, cs = state.x, state.v, state.contacts
     n = x.shape[0]
-    g = k.gravity
+    g = chain.gravity
     released = False
     soonest = math.inf
     for c in range(1, n):
@@ -192,28 +196,30 @@ def release_pairs(fl, k, e, state, recordings, pairs, t, p):
             u = pairs.speed[c]
             xcm = pairs.xcm[c] + pairs.vcm[c] * s + 0.5 * g * s * s
             vcm = pairs.vcm[c] + g * s
-            x[c - 1] = xcm - k.radius
-            x[c] = xcm + k.radius
+            x[c - 1] = xcm - chain.radius
+            x[c] = xcm + chain.radius
             restitution = math.sqrt(pairs.ratio[c])
             v[c - 1] = vcm - 0.5 * restitution * u
             v[c] = vcm + 0.5 * restitution * u
             pairs.grain[c - 1] = -1
             pairs.grain[c] = -1
-            dmax = law.peak_overlap(k.k_grain, e.mu_grain, u)
-            if fl.energy:
-                ke_rel, pe_int, e_rel = law.collision_integrals(e.mu_grain, u, dmax, k.eta_sep, e.root_eta)
-                w0 = pairs.vcm[c]
-                ke_cm = 0.5 * e.mass_pair * (w0 * w0 * s + w0 * g * s * s + g * g * s * s * s / 3.0)
-                per = recordings.per_period
-                per[p, PA_KINETIC_INT] += ke_cm + ke_rel
-                per[p, PA_ELASTIC_INT] += pe_int
-                per[p, PA_DISSIPATED] += (1.0 - pairs.ratio[c]) * e_rel
-            if fl.episodes:
+            dmax = law.peak_overlap(chain.k_grain, stepping.mu_grain_kg, u)
+            if flags.energy:
+                ke_rel, pe_int, e_rel = law.collision_integrals(stepping.mu_grain_kg, u, dmax, chain.eta_sep,
+                                                                stepping.root_eta)
+                vcm0 = pairs.vcm[c]
+                ke_cm = 0.5 * stepping.mass_pair_kg * (vcm0 * vcm0 * s + vcm0 * g * s * s
+                                                       + g * g * s * s * s / 3.0)
+                per_period = recordings.per_period
+                per_period[p, PA_KINETIC_INT] += ke_cm + ke_rel
+                per_period[p, PA_ELASTIC_INT] += pe_int
+                per_period[p, PA_DISSIPATED] += (1.0 - pairs.ratio[c]) * e_rel
+            if flags.episodes:
                 start = pairs.start[c]
                 rec.open_episode(cs, c, start, u)
-                rec.follow_episode(cs, c, start + law.time_to_peak(dmax, u), law.elastic_force(k.k_grain, dmax),
-                                   dmax)
-                rec.close_episode(cs, c, pairs.end[c], restitution * u, start >= k.record_from, recordings)
+                rec.follow_episode(cs, c, start + law.time_to_peak(dmax, u),
+                                   law.elastic_force(chain.k_grain, dmax), dmax)
+                rec.close_episode(cs, c, pairs.end[c], restitution * u, start >= chain.record_from, recordings)
             pairs.end[c] = math.inf
     pairs.soonest[0] = soonest
     return released
@@ -257,7 +263,7 @@ def hertz_compression(tau):
 
 
 @njit(cache=True, **NO_REFCOUNT)
-def pair_grains_at(c, time_s, pairs, k, e):
+def pair_grains_at(c, time_s, pairs, chain, stepping):
     """(x_left, x_right [m], v_left, v_right [m/s]) of the grains of contact c's open
     closed-form pair at time_s in its window, for the trajectory samples.
 
@@ -266,12 +272,12 @@ def pair_grains_at(c, time_s, pairs, k, e):
     (eta = pairs.ratio: under the ramp, its corrected energy ratio, so the
     interior's peak carries the ramp's O(w/u) in place of the band passage), so
     that the state is continuous at both ends of the window."""
-    g = k.gravity
+    g = chain.gravity
     s = time_s - pairs.start[c]
     u = pairs.speed[c]
     xcm = pairs.xcm[c] + pairs.vcm[c] * s + 0.5 * g * s * s
     vcm = pairs.vcm[c] + g * s
-    dmax = law.peak_overlap(k.k_grain, e.mu_grain, u)
+    dmax = law.peak_overlap(chain.k_grain, stepping.mu_grain_kg, u)
     t_peak = law.time_to_peak(dmax, u)
     if s <= t_peak:
         z, r = hertz_compression(s * u / dmax)
@@ -281,4 +287,4 @@ def pair_grains_at(c, time_s, pairs, k, e):
         z, r = hertz_compression((pairs.end[c] - time_s) * exit_speed / dmax)
         rate = -exit_speed * r
     half = 0.5 * dmax * z
-    return xcm - k.radius + half, xcm + k.radius - half, vcm + 0.5 * rate, vcm - 0.5 * rate
+    return xcm - chain.radius + half, xcm + chain.radius - half, vcm + 0.5 * rate, vcm - 0.5 * rate

@@ -6,7 +6,10 @@ classification of overlap faults and the one finiteness check) and the
 kernel stops, so that the caller can grow the buffer and retake the call;
 only once growing would pass the memory limit does the caller set
 RC_DROP_WHEN_FULL, and a full buffer then counts what it cannot keep and
-when that began (:func:`dropped`) while the run goes on.
+when that began (:func:`dropped`) while the run goes on. Both integrators'
+period loops keep their per-period bookkeeping here (:func:`open_period`,
+:func:`close_period`: the energy at the start, gravity's work, the
+finiteness check) and feed the walls' forces to :func:`follow_walls`.
 
 Impact counting (SPEC section 3): two impacts at a wall can merge into one
 contact that never fully separates, so impacts are wall-force peaks, not
@@ -25,64 +28,65 @@ from granpipe.kernels.layout import (
     CS_ENTRY_SPEED, CS_MAX_OVERLAP, CS_PEAK_FORCE, CS_PEAK_TIME, CS_PHASE, CS_START, EP_CONTACT,
     EP_END, EP_ENTRY_SPEED, EP_EXIT_SPEED, EP_MAX_OVERLAP, EP_PEAK_FORCE, EP_PEAK_TIME, EP_START,
     EPISODES_FULL, FT_FIRST_EPISODE_DROPPED, FT_FIRST_PEAK_DROPPED, FT_TIME, FT_VALUE, IMPACTS_FULL,
-    KS_NEXT_SAMPLE, NO_PROGRESS, NOT_FINITE, OK, ORDER_VIOLATED, OUTSIDE_TUBE, OVERLAP_TOO_LARGE, PHASE_OPEN,
-    PK_FORCE, PK_TIME, PK_WALL, PS_CAND_FORCE, PS_CAND_TIME, PS_TRACKING, PS_VALLEY, RC_DROP_WHEN_FULL,
+    KS_NEXT_SAMPLE, NO_PROGRESS, NOT_FINITE, OK, ORDER_VIOLATED, OUTSIDE_TUBE, OVERLAP_TOO_LARGE,
+    PA_ENERGY_START, PA_GRAVITY_WORK, PHASE_OPEN, PK_FORCE, PK_TIME, PK_WALL, PS_CAND_FORCE, PS_CAND_TIME,
+    PS_TRACKING, PS_VALLEY, RC_DROP_WHEN_FULL,
     RC_EPISODES, RC_EPISODES_DROPPED, RC_FAULT_INDEX, RC_PEAKS, RC_PEAKS_DROPPED, RC_SAMPLES, RC_STATUS,
     SC_WINDOW, TRAJECTORY_FULL,
 )
 
 
 @njit(cache=True, **NO_REFCOUNT)
-def fail(rec, status, index, time_s, value):
+def fail(recordings, status, index, time_s, value):
     """Stop the run: remember what failed, where and when (the first fault only)."""
-    if rec.counts[RC_STATUS] == OK:
-        rec.counts[RC_STATUS] = status
-        rec.counts[RC_FAULT_INDEX] = index
-        rec.fault[FT_TIME] = time_s
-        rec.fault[FT_VALUE] = value
+    if recordings.counts[RC_STATUS] == OK:
+        recordings.counts[RC_STATUS] = status
+        recordings.counts[RC_FAULT_INDEX] = index
+        recordings.fault[FT_TIME] = time_s
+        recordings.fault[FT_VALUE] = value
 
 
 @njit(cache=True, **NO_REFCOUNT)
-def dropped(rec, count_slot, first_time_slot, time_s):
+def dropped(recordings, count_slot, first_time_slot, time_s):
     """Count an event that a full buffer cannot keep; True where the run must
     stop instead (the caller has not allowed dropping: it grows the buffer)."""
-    if rec.counts[RC_DROP_WHEN_FULL] == 0:
+    if recordings.counts[RC_DROP_WHEN_FULL] == 0:
         return True
-    if rec.counts[count_slot] == 0:
-        rec.fault[first_time_slot] = time_s
-    rec.counts[count_slot] += 1
+    if recordings.counts[count_slot] == 0:
+        recordings.fault[first_time_slot] = time_s
+    recordings.counts[count_slot] += 1
     return False
 
 
 @njit(cache=True, **NO_REFCOUNT)
-def overlap_fault(rec, c, n, delta, diameter, time_s):
+def overlap_fault(recordings, c, n, delta, diameter, time_s):
     """Fail with what an overlap beyond integration.max_overlap_fraction means:
     grains that passed through each other, a grain in a wall, or too large an overlap."""
     if delta > diameter:
-        fail(rec, ORDER_VIOLATED, c, time_s, delta)
+        fail(recordings, ORDER_VIOLATED, c, time_s, delta)
     elif c == 0 or c == n:
-        fail(rec, OUTSIDE_TUBE, c, time_s, delta)
+        fail(recordings, OUTSIDE_TUBE, c, time_s, delta)
     else:
-        fail(rec, OVERLAP_TOO_LARGE, c, time_s, delta)
+        fail(recordings, OVERLAP_TOO_LARGE, c, time_s, delta)
 
 
 @njit(cache=True, **NO_REFCOUNT)
-def all_finite(rec, x, v, time_s):
+def all_finite(recordings, x, v, time_s):
     """False (and fail) if a position or velocity is not finite: NaN passes no
     comparison, so the kernels' guards would never see it."""
     for i in range(x.shape[0]):
         if not (math.isfinite(x[i]) and math.isfinite(v[i])):
-            fail(rec, NOT_FINITE, i, time_s, x[i])
+            fail(recordings, NOT_FINITE, i, time_s, x[i])
             return False
     return True
 
 
 @njit(cache=True, **NO_REFCOUNT)
-def stalled(rec, moves, limit, period, time_s):
+def stalled(recordings, moves, limit, period, time_s):
     """True (and fail) once ``moves`` moves in a row have left the time at time_s [s]:
     the integrator would spin there instead of returning."""
     if moves > limit:
-        fail(rec, NO_PROGRESS, period, time_s, moves)
+        fail(recordings, NO_PROGRESS, period, time_s, moves)
         return True
     return False
 
@@ -94,6 +98,31 @@ def position_sum(x):
     for i in range(x.shape[0]):
         total += x[i]
     return total
+
+
+@njit(cache=True, inline="always")
+def open_period(flags, state, recordings, p, energy_J):
+    """Period p's start, as both integrators keep it: the chain's energy [J] into the
+    period's row (with F_ENERGY), and the sum of the positions [m] that gravity's
+    work over the period is taken from (0.0 unless F_ENERGY and F_GRAVITY), returned
+    for :func:`close_period`."""
+    x_sum = 0.0
+    if flags.energy:
+        recordings.per_period[p, PA_ENERGY_START] = energy_J
+        if flags.gravity:
+            x_sum = position_sum(state.x)
+    return x_sum
+
+
+@njit(cache=True, inline="always")
+def close_period(flags, chain, state, recordings, p, x_sum, time_s):
+    """Period p's end at time_s [s]: gravity's work into the period's row (with
+    F_ENERGY and F_GRAVITY), then the once-a-period finiteness check; False (and the
+    run failed) if a position or velocity is not finite."""
+    if flags.energy and flags.gravity:
+        # the work of a constant force: m g times the displacement, exactly
+        recordings.per_period[p, PA_GRAVITY_WORK] = chain.mass * chain.gravity * (position_sum(state.x) - x_sum)
+    return all_finite(recordings, state.x, state.v, time_s)
 
 
 @njit(cache=True, **NO_REFCOUNT)
@@ -115,56 +144,63 @@ def follow_episode(cs, c, t, force, overlap):
 
 
 @njit(cache=True, **NO_REFCOUNT)
-def close_episode(cs, c, end_s, exit_speed, record, rec):
+def close_episode(cs, c, end_s, exit_speed, record, recordings):
     """Write the finished episode of contact c (if recording) and mark it open."""
     cs[c, CS_PHASE] = PHASE_OPEN
     if not record:
         return
-    episodes = rec.episodes
-    k = rec.counts[RC_EPISODES]
-    if k >= episodes.shape[0]:
-        if dropped(rec, RC_EPISODES_DROPPED, FT_FIRST_EPISODE_DROPPED, end_s):
-            fail(rec, EPISODES_FULL, c, end_s, k)
+    episodes = recordings.episodes
+    row = recordings.counts[RC_EPISODES]
+    if row >= episodes.shape[0]:
+        if dropped(recordings, RC_EPISODES_DROPPED, FT_FIRST_EPISODE_DROPPED, end_s):
+            fail(recordings, EPISODES_FULL, c, end_s, row)
         return
-    episodes[k, EP_CONTACT] = c
-    episodes[k, EP_START] = cs[c, CS_START]
-    episodes[k, EP_END] = end_s
-    episodes[k, EP_PEAK_FORCE] = cs[c, CS_PEAK_FORCE]
-    episodes[k, EP_PEAK_TIME] = cs[c, CS_PEAK_TIME]
-    episodes[k, EP_ENTRY_SPEED] = cs[c, CS_ENTRY_SPEED]
-    episodes[k, EP_EXIT_SPEED] = exit_speed
-    episodes[k, EP_MAX_OVERLAP] = cs[c, CS_MAX_OVERLAP]
-    rec.counts[RC_EPISODES] = k + 1
+    episodes[row, EP_CONTACT] = c
+    episodes[row, EP_START] = cs[c, CS_START]
+    episodes[row, EP_END] = end_s
+    episodes[row, EP_PEAK_FORCE] = cs[c, CS_PEAK_FORCE]
+    episodes[row, EP_PEAK_TIME] = cs[c, CS_PEAK_TIME]
+    episodes[row, EP_ENTRY_SPEED] = cs[c, CS_ENTRY_SPEED]
+    episodes[row, EP_EXIT_SPEED] = exit_speed
+    episodes[row, EP_MAX_OVERLAP] = cs[c, CS_MAX_OVERLAP]
+    recordings.counts[RC_EPISODES] = row + 1
 
 
 @njit(cache=True, **NO_REFCOUNT)
-def follow_wall_force(ps, w, t, force, drop_ratio, record, rec):
-    """Feed one wall-force sample to the peak detector of wall w."""
-    if ps[w, PS_TRACKING] > 0.0:
-        if force > ps[w, PS_CAND_FORCE]:
-            ps[w, PS_CAND_FORCE] = force
-            ps[w, PS_CAND_TIME] = t
-        elif force < drop_ratio * ps[w, PS_CAND_FORCE]:
-            ps[w, PS_TRACKING] = 0.0
-            ps[w, PS_VALLEY] = force
+def follow_wall_force(detectors, wall, t, force, drop_ratio, record, recordings):
+    """Feed one wall-force sample to the peak detector of wall wall."""
+    if detectors[wall, PS_TRACKING] > 0.0:
+        if force > detectors[wall, PS_CAND_FORCE]:
+            detectors[wall, PS_CAND_FORCE] = force
+            detectors[wall, PS_CAND_TIME] = t
+        elif force < drop_ratio * detectors[wall, PS_CAND_FORCE]:
+            detectors[wall, PS_TRACKING] = 0.0
+            detectors[wall, PS_VALLEY] = force
             if record:
-                peaks = rec.peaks
-                k = rec.counts[RC_PEAKS]
-                if k >= peaks.shape[0]:
-                    if dropped(rec, RC_PEAKS_DROPPED, FT_FIRST_PEAK_DROPPED, ps[w, PS_CAND_TIME]):
-                        fail(rec, IMPACTS_FULL, w, t, k)
+                peaks = recordings.peaks
+                row = recordings.counts[RC_PEAKS]
+                if row >= peaks.shape[0]:
+                    if dropped(recordings, RC_PEAKS_DROPPED, FT_FIRST_PEAK_DROPPED, detectors[wall, PS_CAND_TIME]):
+                        fail(recordings, IMPACTS_FULL, wall, t, row)
                     return
-                peaks[k, PK_WALL] = w
-                peaks[k, PK_TIME] = ps[w, PS_CAND_TIME]
-                peaks[k, PK_FORCE] = ps[w, PS_CAND_FORCE]
-                rec.counts[RC_PEAKS] = k + 1
+                peaks[row, PK_WALL] = wall
+                peaks[row, PK_TIME] = detectors[wall, PS_CAND_TIME]
+                peaks[row, PK_FORCE] = detectors[wall, PS_CAND_FORCE]
+                recordings.counts[RC_PEAKS] = row + 1
     else:
-        if force < ps[w, PS_VALLEY]:
-            ps[w, PS_VALLEY] = force
-        elif force > 0.0 and drop_ratio * force > ps[w, PS_VALLEY]:
-            ps[w, PS_TRACKING] = 1.0
-            ps[w, PS_CAND_FORCE] = force
-            ps[w, PS_CAND_TIME] = t
+        if force < detectors[wall, PS_VALLEY]:
+            detectors[wall, PS_VALLEY] = force
+        elif force > 0.0 and drop_ratio * force > detectors[wall, PS_VALLEY]:
+            detectors[wall, PS_TRACKING] = 1.0
+            detectors[wall, PS_CAND_FORCE] = force
+            detectors[wall, PS_CAND_TIME] = t
+
+
+@njit(cache=True, inline="always")
+def follow_walls(detectors, t, force_left, force_right, drop_ratio, record, recordings):
+    """Feed both walls' forces [N] at t [s] to their peak detectors."""
+    follow_wall_force(detectors, 0, t, force_left, drop_ratio, record, recordings)
+    follow_wall_force(detectors, 1, t, force_right, drop_ratio, record, recordings)
 
 
 @njit(cache=True, **NO_REFCOUNT)
@@ -173,35 +209,35 @@ def sample_due(state, t):
 
 
 @njit(cache=True, **NO_REFCOUNT)
-def sample_row(rec, t):
+def sample_row(recordings, t):
     """The trajectory row a sample at t [s] goes into, or -1 (and the run fails) if the
     buffer is full; the caller fills the row's grains and calls :func:`close_sample`."""
-    s = rec.counts[RC_SAMPLES]
-    if s >= rec.trajectory.shape[0]:
-        fail(rec, TRAJECTORY_FULL, 0, t, s)
+    s = recordings.counts[RC_SAMPLES]
+    if s >= recordings.trajectory.shape[0]:
+        fail(recordings, TRAJECTORY_FULL, 0, t, s)
         return -1
     return s
 
 
 @njit(cache=True, **NO_REFCOUNT)
-def close_sample(s, t, x_left, x_right, f_left, f_right, interval, state, rec):
+def close_sample(s, t, x_left, x_right, f_left, f_right, interval, state, recordings):
     """Complete row s (grains filled) with its time [s], the walls' positions [m] and
     forces [N], count it and schedule the next sample."""
-    traj = rec.trajectory
+    traj = recordings.trajectory
     n = state.x.shape[0]
     traj[s, 0] = t
     traj[s, 1 + 2 * n] = x_left
     traj[s, 2 + 2 * n] = x_right
     traj[s, 3 + 2 * n] = f_left
     traj[s, 4 + 2 * n] = f_right
-    rec.counts[RC_SAMPLES] = s + 1
-    schedule_sample(state.scalars[KS_NEXT_SAMPLE] + interval, state, rec.windows)
+    recordings.counts[RC_SAMPLES] = s + 1
+    schedule_sample(state.scalars[KS_NEXT_SAMPLE] + interval, state, recordings.windows)
 
 
 @njit(cache=True, **NO_REFCOUNT)
-def skip_sample(interval, state, rec):
+def skip_sample(interval, state, recordings):
     """Pass over the sample due now (it lies before the recording starts)."""
-    schedule_sample(state.scalars[KS_NEXT_SAMPLE] + interval, state, rec.windows)
+    schedule_sample(state.scalars[KS_NEXT_SAMPLE] + interval, state, recordings.windows)
 
 
 @njit(cache=True, **NO_REFCOUNT)
@@ -209,14 +245,14 @@ def schedule_sample(candidate, state, windows):
     """Next sample time at or after ``candidate`` inside a window [s]; inf if none, and
     then window 0, as in a run that has none: the final state of a watched run is the
     unwatched run's (tests/test_observation.py)."""
-    w = state.counters[SC_WINDOW]
-    while w < windows.shape[0]:
-        if candidate < windows[w, 0]:
-            candidate = windows[w, 0]
-        if candidate < windows[w, 1]:
+    window = state.counters[SC_WINDOW]
+    while window < windows.shape[0]:
+        if candidate < windows[window, 0]:
+            candidate = windows[window, 0]
+        if candidate < windows[window, 1]:
             state.scalars[KS_NEXT_SAMPLE] = candidate
-            state.counters[SC_WINDOW] = w
+            state.counters[SC_WINDOW] = window
             return
-        w += 1
+        window += 1
     state.counters[SC_WINDOW] = 0
     state.scalars[KS_NEXT_SAMPLE] = math.inf

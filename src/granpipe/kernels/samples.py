@@ -43,27 +43,27 @@ def _hermite(th, h, y0, dy0, y1, dy1):
 
 
 @njit(cache=True, **NO_REFCOUNT)
-def _wall_force(k, cs, c, n, x_grain, v_grain, off, vw):
+def _wall_force(chain, cs, c, n, x_grain, v_grain, off, vw):
     """Force [N] of wall contact c on the grain at x_grain [m], v_grain [m/s] with the
     walls displaced by off [m] moving at vw [m/s], in the contact's phase."""
     phase = cs[c, CS_PHASE]
     if phase == PHASE_OPEN:
         return 0.0
     if c == 0:
-        d = k.x_left0 + off + k.radius - x_grain
+        d = chain.x_left0 + off + chain.radius - x_grain
         rate = vw - v_grain
     else:
-        d = x_grain + k.radius - (k.x_right0 + off)
+        d = x_grain + chain.radius - (chain.x_right0 + off)
         rate = v_grain - vw
     if d <= 0.0:
         return 0.0
-    return law.eta(phase, rate, k.eta_sep, k.half_width) * law.elastic_force(k.k_wall, d)
+    return law.eta(phase, rate, chain.eta_sep, chain.half_width) * law.elastic_force(chain.k_wall, d)
 
 
 @njit(cache=True, **NO_REFCOUNT)
-def _sample(fl, k, e, state, recordings, role, pairs, st, t, h, stepped, ts):
+def _sample(flags, chain, stepping, state, recordings, role, pairs, stages, t, h, stepped, ts):
     """Write the sample at ts [s] of the move from t: stepped grains (if ``stepped``)
-    from the step of length h [s] ending at (st.x1, st.v1, st.acc_end), pairs from
+    from the step of length h [s] ending at (stages.x1, stages.v1, stages.acc_end), pairs from
     their closed form, the other grains flown from the state at t."""
     x, v = state.x, state.v
     n = x.shape[0]
@@ -72,14 +72,14 @@ def _sample(fl, k, e, state, recordings, role, pairs, st, t, h, stepped, ts):
         return
     traj = recordings.trajectory
     s = ts - t
-    g = k.gravity
+    g = chain.gravity
     th = s / h if stepped else 0.0
     for i in range(n):
         if pairs.grain[i] >= 0:
             continue
         if stepped and (role[i] == ACTIVE or role[i] == HALO):
-            xi = _hermite(th, h, x[i], v[i], st.x1[i], st.v1[i])
-            vi = _hermite(th, h, v[i], st.acc[i], st.v1[i], st.acc_end[i])
+            xi = _hermite(th, h, x[i], v[i], stages.x1[i], stages.v1[i])
+            vi = _hermite(th, h, v[i], stages.acc[i], stages.v1[i], stages.acc_end[i])
         else:
             xi = x[i] + v[i] * s + 0.5 * g * s * s
             vi = v[i] + g * s
@@ -87,36 +87,37 @@ def _sample(fl, k, e, state, recordings, role, pairs, st, t, h, stepped, ts):
         traj[s_row, 1 + n + i] = vi
     for c in range(1, n):
         if pairs.grain[c] == c:
-            xl, xr, vl, vr = pair_grains_at(c, ts, pairs, k, e)
+            xl, xr, vl, vr = pair_grains_at(c, ts, pairs, chain, stepping)
             traj[s_row, c] = xl
             traj[s_row, 1 + c] = xr
             traj[s_row, n + c] = vl
             traj[s_row, 1 + n + c] = vr
-    off, vw, _ = wall_offset(ts, k.amplitude, k.omega, fl.wall_motion)
+    off, vw, _ = wall_offset(ts, chain.amplitude, chain.omega, flags.wall_motion)
     cs = state.contacts
-    f_left = _wall_force(k, cs, 0, n, traj[s_row, 1], traj[s_row, 1 + n], off, vw)
-    f_right = _wall_force(k, cs, n, n, traj[s_row, n], traj[s_row, 2 * n], off, vw)
-    rec.close_sample(s_row, ts, k.x_left0 + off, k.x_right0 + off, f_left, f_right, k.sample_interval, state,
-                     recordings)
+    f_left = _wall_force(chain, cs, 0, n, traj[s_row, 1], traj[s_row, 1 + n], off, vw)
+    f_right = _wall_force(chain, cs, n, n, traj[s_row, n], traj[s_row, 2 * n], off, vw)
+    rec.close_sample(s_row, ts, chain.x_left0 + off, chain.x_right0 + off, f_left, f_right, chain.sample_interval,
+                     state, recordings)
 
 
 @njit(cache=True, **NO_REFCOUNT)
-def samples_in_move(fl, k, e, state, recordings, role, pairs, st, t, t_new, h, stepped):
+def samples_in_move(flags, chain, stepping, state, recordings, role, pairs, stages, t, t_new, h, stepped):
     """Take every sample due in [t, t_new) of a move from the state at t: a free
-    flight (``stepped`` False) or a step of length h [s] whose end is in st (x1, v1,
+    flight (``stepped`` False) or a step of length h [s] whose end is in stages (x1, v1,
     acc_end, accelerations at its start in acc). Reads the state, changes nothing of it
     but the sample schedule."""
     while state.scalars[KS_NEXT_SAMPLE] < t_new and recordings.counts[RC_STATUS] == OK:
         ts = state.scalars[KS_NEXT_SAMPLE]
-        if ts < k.record_from:
-            rec.skip_sample(k.sample_interval, state, recordings)
+        if ts < chain.record_from:
+            rec.skip_sample(chain.sample_interval, state, recordings)
         else:
-            _sample(fl, k, e, state, recordings, role, pairs, st, t, h, stepped, ts)
+            _sample(flags, chain, stepping, state, recordings, role, pairs, stages, t, h, stepped, ts)
 
 
 @njit(cache=True, **NO_REFCOUNT)
-def samples_at_end(fl, k, e, state, recordings, role, pairs, st, t):
+def samples_at_end(flags, chain, stepping, state, recordings, role, pairs, stages, t):
     """Take a sample due exactly at t [s], the kernel call's end (all grains at t, no
     pair open: a period boundary)."""
-    if state.scalars[KS_NEXT_SAMPLE] <= t and t >= k.record_from:
-        _sample(fl, k, e, state, recordings, role, pairs, st, t, 0.0, False, state.scalars[KS_NEXT_SAMPLE])
+    if state.scalars[KS_NEXT_SAMPLE] <= t and t >= chain.record_from:
+        _sample(flags, chain, stepping, state, recordings, role, pairs, stages, t, 0.0, False,
+                state.scalars[KS_NEXT_SAMPLE])

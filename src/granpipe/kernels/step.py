@@ -4,7 +4,10 @@ Only the stepped grains (:mod:`granpipe.kernels.cluster`) move here; the
 closed contacts' forces drive them. A step is 4th-order Runge-Kutta-Nystrom
 (3 force evaluations), or classic RK4 on (x, v) while a contact is in the
 ramp's band, where the force depends on the rate. The walls come from
-(sin, cos) of omega t by rotation (:mod:`granpipe.kernels.walls`).
+(sin, cos) of omega t by rotation (:mod:`granpipe.kernels.walls`). The
+functions take the kernel state and the event integrator's work arrays
+whole (``scratch``, :class:`granpipe.kernels.event.Scratch`: the cluster, the
+contacts' evaluations at the step's start and end, the stages).
 
 Step size (:func:`step_size`): each closed contact's closed-form duration at
 its entry speed (or its local period, if shorter) over ``contact_steps``;
@@ -39,14 +42,28 @@ from granpipe.kernels.walls import advance, walls
 # derivative ~ s^-2.5, so an RKN4 step h there errs by ~ h^5 s^-2.5. Steps
 # h = h_nom (s / s_g)^(5/8) inside the zone s < s_g = GRADE_ZONE tau make that
 # error uniform, O(h_nom^4) in all, where geometric grading leaves O(h_nom^2.5).
+# The collision errors this grading gives are measured by
+# granpipe.accuracy.collision_ladder and held by
+# tests/test_event.py::test_collisions_match_closed_form (below 1e-6 at 32
+# steps, 1e-8 at 128); 0.1 itself was chosen, not tuned (no test varies it).
 GRADE_ZONE = 0.1
+
+# The grading's floor: a graded step is at least h_nom contact_steps^GRADE_FLOOR_POWER
+# (tau contact_steps^-1.6), so the first step after a start (s = 0, where the
+# grading alone gives 0) has a length. Chosen with the grading, not tuned: no
+# test or measurement isolates the exponent; the same collision tests hold the
+# errors it is part of.
+GRADE_FLOOR_POWER = -0.6
 
 # Ramp switch (contact.switch = "ramp", width w > 0): inside the band
 # |rate| <= w/2 the force depends on the rate, so a step there is classic RK4
 # on (x, v) instead of RKN4, limited to w / (BAND_STEPS |relative acceleration|)
 # (the band passage resolved) and to BAND_STIFF / lambda, lambda = (1 - eta_sep)
 # F_el / (mu w) the rate's relaxation constant inside the band (RK4 stays
-# accurate where the rate slides inside the band).
+# accurate where the rate slides inside the band). Both chosen with the ramp,
+# not tuned: no test varies them; the ramp's collision test holds the errors
+# they are part of (tests/test_hard_cases.py::test_ramp_collision_energy_ratio,
+# the event cases within 1e-3 of the predicted correction).
 BAND_STEPS = 4.0
 BAND_STIFF = 0.5
 
@@ -60,9 +77,10 @@ Stages = namedtuple("Stages", [
 
 @njit(cache=True)
 def new_stages(n):
-    g = np.zeros(n)
-    return Stages(acc=g.copy(), k2=g.copy(), k3=g.copy(), k4=g.copy(), xs=g.copy(), vs=g.copy(),
-                  v2=g.copy(), v3=g.copy(), x1=g.copy(), v1=g.copy(), acc_end=g.copy())
+    zeros = np.zeros(n)
+    return Stages(acc=zeros.copy(), k2=zeros.copy(), k3=zeros.copy(), k4=zeros.copy(), xs=zeros.copy(),
+                  vs=zeros.copy(), v2=zeros.copy(), v3=zeros.copy(), x1=zeros.copy(), v1=zeros.copy(),
+                  acc_end=zeros.copy())
 
 
 @njit(cache=True, inline="always")
@@ -73,45 +91,49 @@ def _grade(fraction):
 
 
 @njit(cache=True, inline="always")
-def step_size(k, e, cs, cl, start, entry_scale, acc, aw):
+def step_size(chain, stepping, state, scratch, aw):
     """(h [s], whether a contact is in the ramp's band) for a step from the start
-    evaluation (overlaps, rates, roots of the closed contacts); acc [m/s^2] are the
-    grains' accelerations there, aw the walls'. entry_scale caches each contact's
-    elastic duration at its entry speed (-1: not yet)."""
+    evaluation scratch.start (overlaps, rates, roots of the closed contacts);
+    scratch.stages.acc [m/s^2] are the grains' accelerations there, aw [m/s^2] the
+    walls'. scratch.entry_duration_s caches each contact's elastic duration at its entry
+    speed (-1: not yet)."""
+    cs = state.contacts
+    cluster, start, acc = scratch.cluster, scratch.start, scratch.stages.acc
+    entry_duration = scratch.entry_duration_s
     n = cs.shape[0] - 1
     any_band = False
-    h = e.h_cap
-    for j in range(cl.sizes[SZ_CLOSED]):
-        c = cl.closed[j]
+    h = stepping.step_max_s
+    for j in range(cluster.sizes[SZ_CLOSED]):
+        c = cluster.closed[j]
         dl = start.overlap[c]
         rt = start.rate[c]
-        kc = law.stiffness_of(c, n, k.k_grain, k.k_wall)
-        muc = law.reduced_mass_of(c, n, k.mass, e.mu_grain)
+        kc = law.stiffness_of(c, n, chain.k_grain, chain.k_wall)
+        muc = law.reduced_mass_of(c, n, chain.mass, stepping.mu_grain_kg)
         speed = abs(rt)
         if speed <= cs[c, CS_ENTRY_SPEED]:
             # the closed-form duration at the entry speed, computed once per episode
-            if entry_scale[c] < 0.0:
-                entry_scale[c] = law.elastic_duration(kc, muc, cs[c, CS_ENTRY_SPEED])
-            scale = entry_scale[c]
+            if entry_duration[c] < 0.0:
+                entry_duration[c] = law.elastic_duration(kc, muc, cs[c, CS_ENTRY_SPEED])
+            scale = entry_duration[c]
         else:
             scale = law.elastic_duration(kc, muc, speed)
         dpos = max(dl, 0.0)
         if dpos > 0.0:
             # four inverse local angular frequencies: the elastic duration at delta_max
             scale = min(scale, 4.0 / math.sqrt(law.stiffness(kc, start.root[c]) / muc))
-        hc = scale * e.inv_steps
+        hc = scale * stepping.inv_steps
         if rt != 0.0:
             # graded steps at the singular ends of the overlap (see GRADE_*)
             to_zero = dpos / abs(rt)
             if to_zero < GRADE_ZONE * scale:
-                hc *= max(e.min_fraction, _grade(to_zero / (GRADE_ZONE * scale)))
+                hc *= max(stepping.min_fraction, _grade(to_zero / (GRADE_ZONE * scale)))
         if cs[c, CS_PHASE] == PHASE_BAND:
             # resolve the band passage and the rate's relaxation inside it (BAND_*)
             any_band = True
             racc = abs(law.closing_rate(c, n, acc, aw))
             if racc > 0.0:
-                hc = min(hc, k.switch_width / (BAND_STEPS * racc))
-            lam = law.band_relaxation_rate(k.eta_sep, kc, dpos, k.switch_width, muc)
+                hc = min(hc, chain.switch_width / (BAND_STEPS * racc))
+            lam = law.band_relaxation_rate(chain.eta_sep, kc, dpos, chain.switch_width, muc)
             if lam > 0.0:
                 hc = min(hc, BAND_STIFF / lam)
         h = min(h, hc)
@@ -119,81 +141,86 @@ def step_size(k, e, cs, cl, start, entry_scale, acc, aw):
 
 
 @njit(cache=True, inline="always")
-def rkn4_step(k, e, cs, cl, st, end, x, v, sin0, cos0, h):
-    """One RKN4 step of length h [s] of the stepped grains from (x, v, st.acc) to
-    (st.x1, st.v1), walls at (sin0, cos0) of omega t; the stages' forces go through
-    end.force. Returns (sin, cos) of omega (t + h)."""
-    acc, k2, k3, xs = st.acc, st.k2, st.k3, st.xs
-    m = cl.sizes[SZ_STEPPED]
+def rkn4_step(chain, stepping, state, scratch, sin0, cos0, h):
+    """One RKN4 step of length h [s] of the stepped grains from (state.x, state.v,
+    stages.acc) to (stages.x1, stages.v1), walls at (sin0, cos0) of omega t; the
+    stages' forces go through scratch.end.force. Returns (sin, cos) of omega (t + h)."""
+    x, v, cs = state.x, state.v, state.contacts
+    cluster, stages, end = scratch.cluster, scratch.stages, scratch.end
+    acc, k2, k3, xs = stages.acc, stages.k2, stages.k3, stages.xs
+    m = cluster.sizes[SZ_STEPPED]
     for j in range(m):
-        i = cl.stepped[j]
+        i = cluster.stepped[j]
         xs[i] = x[i] + 0.5 * h * v[i] + 0.125 * h * h * acc[i]
-    sin_h, _ = advance(sin0, cos0, k.omega, 0.5 * h)
-    stage_forces(k, cs, cl, xs, v, k.amplitude * sin_h, 0.0, end.force)
-    sin1, cos1 = advance(sin0, cos0, k.omega, h)
-    off1, vw1, _ = walls(sin1, cos1, k.amplitude, k.omega)
+    sin_h, _ = advance(sin0, cos0, chain.omega, 0.5 * h)
+    stage_forces(chain, cs, cluster, xs, v, chain.amplitude * sin_h, 0.0, end.force)
+    sin1, cos1 = advance(sin0, cos0, chain.omega, h)
+    off1, vw1, _ = walls(sin1, cos1, chain.amplitude, chain.omega)
     # each stage's accelerations (cluster.accelerations) in the pass that uses them:
     # a pass over the stepped grains costs more than its arithmetic
     force = end.force
     for j in range(m):
-        i = cl.stepped[j]
-        k2[i] = grain_acceleration(force, i, e.inv_mass, k.gravity)
+        i = cluster.stepped[j]
+        k2[i] = grain_acceleration(force, i, stepping.inv_mass, chain.gravity)
         xs[i] = x[i] + h * v[i] + 0.5 * h * h * k2[i]
-    stage_forces(k, cs, cl, xs, v, off1, vw1, force)
+    stage_forces(chain, cs, cluster, xs, v, off1, vw1, force)
     for j in range(m):
-        i = cl.stepped[j]
-        k3[i] = grain_acceleration(force, i, e.inv_mass, k.gravity)
-        st.x1[i] = x[i] + h * v[i] + h * h / 6.0 * (acc[i] + 2.0 * k2[i])
-        st.v1[i] = v[i] + h / 6.0 * (acc[i] + 4.0 * k2[i] + k3[i])
+        i = cluster.stepped[j]
+        k3[i] = grain_acceleration(force, i, stepping.inv_mass, chain.gravity)
+        stages.x1[i] = x[i] + h * v[i] + h * h / 6.0 * (acc[i] + 2.0 * k2[i])
+        stages.v1[i] = v[i] + h / 6.0 * (acc[i] + 4.0 * k2[i] + k3[i])
     return sin1, cos1
 
 
 @njit(cache=True, inline="always")
-def rk4_step(k, e, cs, cl, st, end, x, v, sin0, cos0, h):
+def rk4_step(chain, stepping, state, scratch, sin0, cos0, h):
     """One classic RK4 step on (x, v), as :func:`rkn4_step` (a contact in the ramp's
     band: the force depends on the rate)."""
-    acc, k2, k3, k4, xs, vs, v2, v3 = st.acc, st.k2, st.k3, st.k4, st.xs, st.vs, st.v2, st.v3
-    m = cl.sizes[SZ_STEPPED]
-    sin_h, cos_h = advance(sin0, cos0, k.omega, 0.5 * h)
-    off_h, vw_h, _ = walls(sin_h, cos_h, k.amplitude, k.omega)
+    x, v, cs = state.x, state.v, state.contacts
+    cluster, stages, end = scratch.cluster, scratch.stages, scratch.end
+    acc, k2, k3, k4 = stages.acc, stages.k2, stages.k3, stages.k4
+    xs, vs, v2, v3 = stages.xs, stages.vs, stages.v2, stages.v3
+    m = cluster.sizes[SZ_STEPPED]
+    sin_h, cos_h = advance(sin0, cos0, chain.omega, 0.5 * h)
+    off_h, vw_h, _ = walls(sin_h, cos_h, chain.amplitude, chain.omega)
     for j in range(m):
-        i = cl.stepped[j]
+        i = cluster.stepped[j]
         xs[i] = x[i] + 0.5 * h * v[i]
         vs[i] = v[i] + 0.5 * h * acc[i]
-    stage_forces(k, cs, cl, xs, vs, off_h, vw_h, end.force)
-    accelerations(cl, end.force, k2, e.inv_mass, k.gravity)
+    stage_forces(chain, cs, cluster, xs, vs, off_h, vw_h, end.force)
+    accelerations(cluster, end.force, k2, stepping.inv_mass, chain.gravity)
     for j in range(m):
-        i = cl.stepped[j]
+        i = cluster.stepped[j]
         v2[i] = vs[i]
         xs[i] = x[i] + 0.5 * h * v2[i]
         vs[i] = v[i] + 0.5 * h * k2[i]
-    stage_forces(k, cs, cl, xs, vs, off_h, vw_h, end.force)
-    accelerations(cl, end.force, k3, e.inv_mass, k.gravity)
-    sin1, cos1 = advance(sin0, cos0, k.omega, h)
-    off1, vw1, _ = walls(sin1, cos1, k.amplitude, k.omega)
+    stage_forces(chain, cs, cluster, xs, vs, off_h, vw_h, end.force)
+    accelerations(cluster, end.force, k3, stepping.inv_mass, chain.gravity)
+    sin1, cos1 = advance(sin0, cos0, chain.omega, h)
+    off1, vw1, _ = walls(sin1, cos1, chain.amplitude, chain.omega)
     for j in range(m):
-        i = cl.stepped[j]
+        i = cluster.stepped[j]
         v3[i] = vs[i]
         xs[i] = x[i] + h * v3[i]
         vs[i] = v[i] + h * k3[i]
-    stage_forces(k, cs, cl, xs, vs, off1, vw1, end.force)
-    accelerations(cl, end.force, k4, e.inv_mass, k.gravity)
+    stage_forces(chain, cs, cluster, xs, vs, off1, vw1, end.force)
+    accelerations(cluster, end.force, k4, stepping.inv_mass, chain.gravity)
     for j in range(m):
-        i = cl.stepped[j]
-        st.x1[i] = x[i] + h / 6.0 * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + vs[i])
-        st.v1[i] = v[i] + h / 6.0 * (acc[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        i = cluster.stepped[j]
+        stages.x1[i] = x[i] + h / 6.0 * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + vs[i])
+        stages.v1[i] = v[i] + h / 6.0 * (acc[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     return sin1, cos1
 
 
 @njit(cache=True, inline="always")
-def take_step(cl, st, x, v):
+def take_step(cluster, stages, x, v):
     """The step's end becomes the stepped grains' state: positions, velocities,
     accelerations."""
-    for j in range(cl.sizes[SZ_STEPPED]):
-        i = cl.stepped[j]
-        x[i] = st.x1[i]
-        v[i] = st.v1[i]
-        st.acc[i] = st.acc_end[i]
+    for j in range(cluster.sizes[SZ_STEPPED]):
+        i = cluster.stepped[j]
+        x[i] = stages.x1[i]
+        v[i] = stages.v1[i]
+        stages.acc[i] = stages.acc_end[i]
 
 
 @njit(cache=True, inline="always")
@@ -203,21 +230,24 @@ def _trapezoid(h, f_a, f_b, df_a, df_b):
 
 
 @njit(cache=True, inline="always")
-def step_energy(k, e, cs, cl, st, start, end, v, h, vw, aw, vw1, aw1, per, p):
+def step_energy(chain, state, scratch, h, vw, aw, vw1, aw1, per_period, p):
     """The step's energy integrals into period p: kinetic energy of the stepped grains
-    (v at the start, st.v1 at the end), elastic energy, wall work and dissipation of the
-    closed contacts; walls (vw, aw) at the start, (vw1, aw1) at the end."""
+    (state.v at the start, stages.v1 at the end), elastic energy, wall work and
+    dissipation of the closed contacts (scratch.start, scratch.end); walls' speed
+    [m/s] and acceleration [m/s^2] (vw, aw) at the start, (vw1, aw1) at the end."""
+    v, cs = state.v, state.contacts
+    cluster, stages, start, end = scratch.cluster, scratch.stages, scratch.start, scratch.end
     n = cs.shape[0] - 1
     ke_0 = 0.0
     ke_1 = 0.0
     dke_0 = 0.0
     dke_1 = 0.0
-    for j in range(cl.sizes[SZ_STEPPED]):
-        i = cl.stepped[j]
+    for j in range(cluster.sizes[SZ_STEPPED]):
+        i = cluster.stepped[j]
         ke_0 += v[i] * v[i]
-        ke_1 += st.v1[i] * st.v1[i]
-        dke_0 += v[i] * st.acc[i]
-        dke_1 += st.v1[i] * st.acc_end[i]
+        ke_1 += stages.v1[i] * stages.v1[i]
+        dke_0 += v[i] * stages.acc[i]
+        dke_1 += stages.v1[i] * stages.acc_end[i]
     pe_0 = 0.0
     pe_1 = 0.0
     dpe_0 = 0.0
@@ -225,10 +255,10 @@ def step_energy(k, e, cs, cl, st, start, end, v, h, vw, aw, vw1, aw1, per, p):
     diss = 0.0
     work_left = 0.0
     work_right = 0.0
-    for j in range(cl.sizes[SZ_CLOSED]):
-        c = cl.closed[j]
+    for j in range(cluster.sizes[SZ_CLOSED]):
+        c = cluster.closed[j]
         phase = cs[c, CS_PHASE]
-        kc = law.stiffness_of(c, n, k.k_grain, k.k_wall)
+        kc = law.stiffness_of(c, n, chain.k_grain, chain.k_wall)
         da = max(start.overlap[c], 0.0)
         db = max(end.overlap[c], 0.0)
         r0 = start.rate[c]
@@ -239,18 +269,18 @@ def step_energy(k, e, cs, cl, st, start, end, v, h, vw, aw, vw1, aw1, per, p):
         pe_1 += stored_b
         dpe_0 += start.elastic[c] * r0
         dpe_1 += end.elastic[c] * r1
-        eta_a, slope_a = law.eta_and_slope(phase, r0, k.eta_sep, k.half_width)
-        eta_b, slope_b = law.eta_and_slope(phase, r1, k.eta_sep, k.half_width)
+        eta_a, slope_a = law.eta_and_slope(phase, r0, chain.eta_sep, chain.half_width)
+        eta_b, slope_b = law.eta_and_slope(phase, r1, chain.eta_sep, chain.half_width)
         # d eta / dt at both ends (nonzero only inside the ramp's band)
         deta_a = 0.0
         deta_b = 0.0
         if phase == PHASE_SEPARATION:
-            diss += law.separation_dissipation(k.eta_sep, stored_a, stored_b)
+            diss += law.separation_dissipation(chain.eta_sep, stored_a, stored_b)
         elif phase == PHASE_BAND:
             # (F_el - F)(-rate) by the trapezoid with endpoint derivatives, O(h^5);
             # negative where the band compresses (F < F_el at rate > 0)
-            racc_a = law.closing_rate(c, n, st.acc, aw)
-            racc_b = law.closing_rate(c, n, st.acc_end, aw1)
+            racc_a = law.closing_rate(c, n, stages.acc, aw)
+            racc_b = law.closing_rate(c, n, stages.acc_end, aw1)
             deta_a = slope_a * racc_a
             deta_b = slope_b * racc_b
             q_a, dq_a = law.band_dissipation_rate(eta_a, deta_a, kc, da, start.root[c], r0, racc_a)
@@ -265,9 +295,9 @@ def step_energy(k, e, cs, cl, st, start, end, v, h, vw, aw, vw1, aw1, per, p):
                 work_left += work
             else:
                 work_right -= work
-    per[p, PA_KINETIC_INT] += 0.5 * k.mass * (0.5 * h * (ke_0 + ke_1) + h * h / 6.0 * (dke_0 - dke_1))
-    per[p, PA_ELASTIC_INT] += _trapezoid(h, pe_0, pe_1, dpe_0, dpe_1)
-    per[p, PA_WORK_LEFT] += work_left
-    per[p, PA_WORK_RIGHT] += work_right
-    per[p, PA_DISSIPATED] += diss
-    per[p, PA_DURATION] += h
+    per_period[p, PA_KINETIC_INT] += 0.5 * chain.mass * (0.5 * h * (ke_0 + ke_1) + h * h / 6.0 * (dke_0 - dke_1))
+    per_period[p, PA_ELASTIC_INT] += _trapezoid(h, pe_0, pe_1, dpe_0, dpe_1)
+    per_period[p, PA_WORK_LEFT] += work_left
+    per_period[p, PA_WORK_RIGHT] += work_right
+    per_period[p, PA_DISSIPATED] += diss
+    per_period[p, PA_DURATION] += h

@@ -32,19 +32,19 @@ from granpipe.kernels import recorders as rec
 from granpipe.kernels.chain import read_chain, read_flags
 from granpipe.kernels.layout import (
     CS_PHASE, CS_START, KS_DISSIPATION, KS_ELASTIC, KS_KINETIC, KS_POWER_LEFT, KS_POWER_RIGHT, OK,
-    PA_DISSIPATED, PA_DURATION, PA_ELASTIC_INT, PA_ENERGY_START, PA_GRAVITY_WORK, PA_KINETIC_INT,
-    PA_WORK_LEFT, PA_WORK_RIGHT, PHASE_COMPRESSION, PHASE_OPEN, PHASE_SEPARATION, RC_STATUS, SC_STEP,
+    PA_DISSIPATED, PA_DURATION, PA_ELASTIC_INT, PA_KINETIC_INT, PA_WORK_LEFT, PA_WORK_RIGHT, PHASE_COMPRESSION,
+    PHASE_OPEN, PHASE_SEPARATION, RC_STATUS, SC_STEP,
 )
 
 
 @njit(cache=True)
-def run_verlet(flags, params, state, recordings, period_from, period_to):
+def run_verlet(flag_bits, params, state, recordings, period_from, period_to):
     """Advance periods [period_from, period_to); see :func:`_verlet_periods`."""
     n = state.x.shape[0]
     force = np.zeros(n + 1)          # contact force magnitudes [N], c = 0..N
     elastic = np.zeros(n + 1)        # elastic (loading-curve) force k delta^1.5 [N]
     vh = np.zeros(n)                 # half-step velocities [m/s]
-    return _verlet_periods(literally(flags), params, state, recordings, force, elastic, vh,
+    return _verlet_periods(literally(flag_bits), params, state, recordings, force, elastic, vh,
                            period_from, period_to)
 
 
@@ -58,7 +58,7 @@ def _crossing_lag(delta, rate, dt):
 
 
 @njit(cache=True, **NO_REFCOUNT)
-def _sample(k, state, recordings, t, x_left, x_right, f_left, f_right):
+def _sample(chain, state, recordings, t, x_left, x_right, f_left, f_right):
     """The trajectory row of the state at step time t [s], the walls at x_left,
     x_right [m] pushing with f_left, f_right [N]; as the event driver's samples, a
     row from rec.sample_row closed by rec.close_sample."""
@@ -70,11 +70,11 @@ def _sample(k, state, recordings, t, x_left, x_right, f_left, f_right):
     for i in range(n):
         traj[s, 1 + i] = x[i]
         traj[s, 1 + n + i] = v[i]
-    rec.close_sample(s, t, x_left, x_right, f_left, f_right, k.sample_interval, state, recordings)
+    rec.close_sample(s, t, x_left, x_right, f_left, f_right, chain.sample_interval, state, recordings)
 
 
 @njit(cache=True, **NO_REFCOUNT)
-def _verlet_periods(flags, params, state, recordings, force, elastic, vh, period_from, period_to):
+def _verlet_periods(flag_bits, params, state, recordings, force, elastic, vh, period_from, period_to):
     """Velocity Verlet over whole periods.
 
     state.x, .v, .a: positions [m], velocities [m/s], accelerations [m/s^2] at
@@ -84,14 +84,14 @@ def _verlet_periods(flags, params, state, recordings, force, elastic, vh, period
     advances the integer step, and time is step dt. Observation never steers it:
     the recorders read the state after each step (tests/test_observation.py).
     """
-    fl = read_flags(flags)
-    k = read_chain(params, fl)
-    x, v, a, cs = state.x, state.v, state.a, state.contacts
+    flags = read_flags(flag_bits)
+    chain = read_chain(params, flags)
+    x, v, a = state.x, state.v, state.a
     n = x.shape[0]
-    dt = k.dt
+    dt = chain.dt
     half_dt = 0.5 * dt
-    om = k.omega
-    step_stop = int(round(k.end_time / dt))
+    om = chain.omega
+    step_stop = int(round(chain.end_time / dt))
     # Rotation of (sin, cos) by one step: exact up to rounding, resynchronised every period.
     rot_c = math.cos(om * dt)
     rot_s = math.sin(om * dt)
@@ -101,63 +101,56 @@ def _verlet_periods(flags, params, state, recordings, force, elastic, vh, period
     x_sum = 0.0                      # positions summed at the period's start [m] (gravity work)
 
     for p in range(period_from, period_to):
-        step_end = min(int(round((p + 1) * k.period / dt)), step_stop)
+        step_end = min(int(round((p + 1) * chain.period / dt)), step_stop)
         t0 = step * dt
         sin_t = math.sin(om * t0)
         cos_t = math.cos(om * t0)
-        if fl.energy:
-            recordings.per_period[p, PA_ENERGY_START] = state.scalars[KS_KINETIC] + state.scalars[KS_ELASTIC]
-            if fl.gravity:
-                x_sum = rec.position_sum(x)
+        # the energy at the period's start: the last step's trapezoid values
+        x_sum = rec.open_period(flags, state, recordings, p, state.scalars[KS_KINETIC] + state.scalars[KS_ELASTIC])
         while step < step_end:
             t = (step + 1) * dt
-            recording = t >= k.record_from
+            recording = t >= chain.record_from
             # drift
             for i in range(n):
                 vh[i] = v[i] + half_dt * a[i]
                 x[i] += dt * vh[i]
             # walls at t and their velocity at t - dt/2
-            if fl.wall_motion:
+            if flags.wall_motion:
                 s_new = sin_t * rot_c + cos_t * rot_s
                 cos_t = cos_t * rot_c - sin_t * rot_s
                 sin_t = s_new
-                x_left = k.x_left0 + k.amplitude * sin_t
-                x_right = k.x_right0 + k.amplitude * sin_t
-                v_wall_half = k.amplitude * om * (cos_t * half_c + sin_t * half_s)
+                x_left = chain.x_left0 + chain.amplitude * sin_t
+                x_right = chain.x_right0 + chain.amplitude * sin_t
+                v_wall_half = chain.amplitude * om * (cos_t * half_c + sin_t * half_s)
             else:
-                x_left = k.x_left0
-                x_right = k.x_right0
+                x_left = chain.x_left0
+                x_right = chain.x_right0
                 v_wall_half = 0.0
-            elastic_energy, within_limit = _contact_forces(fl, k, t, recording, x, vh, x_left, x_right,
-                                                           v_wall_half, cs, force, elastic, recordings)
+            elastic_energy, within_limit = _contact_forces(flags, chain, t, recording, state, vh, x_left, x_right,
+                                                           v_wall_half, force, elastic, recordings)
             if not within_limit:
                 state.counters[SC_STEP] = step
                 return recordings.counts[RC_STATUS]
             # kick
             for i in range(n):
-                a[i] = (force[i] - force[i + 1]) / k.mass
-                if fl.gravity:
-                    a[i] += k.gravity
+                a[i] = (force[i] - force[i + 1]) / chain.mass
+                if flags.gravity:
+                    a[i] += chain.gravity
                 v[i] = vh[i] + half_dt * a[i]
             step += 1
-            if fl.impacts:
-                rec.follow_wall_force(state.detectors, 0, t, force[0], k.drop_ratio, recording, recordings)
-                rec.follow_wall_force(state.detectors, 1, t, force[n], k.drop_ratio, recording, recordings)
-            if fl.energy:
-                v_wall = k.amplitude * om * cos_t if fl.wall_motion else 0.0
-                _step_energy(fl, k, recordings.per_period, p, state.scalars, v, v_wall, force, elastic,
-                             elastic_energy, half_dt)
-            if fl.trajectory:
+            if flags.impacts:
+                rec.follow_walls(state.detectors, t, force[0], force[n], chain.drop_ratio, recording, recordings)
+            if flags.energy:
+                v_wall = chain.amplitude * om * cos_t if flags.wall_motion else 0.0
+                _step_energy(flags, chain, state, recordings, p, v_wall, force, elastic, elastic_energy, half_dt)
+            if flags.trajectory:
                 if recording and rec.sample_due(state, t):
-                    _sample(k, state, recordings, t, x_left, x_right, force[0], force[n])
+                    _sample(chain, state, recordings, t, x_left, x_right, force[0], force[n])
             if recordings.counts[RC_STATUS] != OK:
                 state.counters[SC_STEP] = step
                 return recordings.counts[RC_STATUS]
-        if fl.energy and fl.gravity:
-            # the work of a constant force: m g times the displacement, exactly
-            recordings.per_period[p, PA_GRAVITY_WORK] = k.mass * k.gravity * (rec.position_sum(x) - x_sum)
-        # once a period: a non-finite state stops the run
-        if not rec.all_finite(recordings, x, v, step * dt):
+        # gravity's work from the positions alone; a non-finite state stops the run
+        if not rec.close_period(flags, chain, state, recordings, p, x_sum, step * dt):
             state.counters[SC_STEP] = step
             return recordings.counts[RC_STATUS]
     state.counters[SC_STEP] = step
@@ -165,47 +158,50 @@ def _verlet_periods(flags, params, state, recordings, force, elastic, vh, period
 
 
 @njit(cache=True, inline="always")
-def _contact_forces(fl, k, t, recording, x, vh, x_left, x_right, v_wall_half, cs, force, elastic,
+def _contact_forces(flags, chain, t, recording, state, vh, x_left, x_right, v_wall_half, force, elastic,
                     recordings):
-    """Forces of every contact at t from the half-step overlap rates; returns the
-    stored elastic energy [J] and False if an overlap beyond the limit failed the run."""
+    """Forces [N] of every contact at t [s] into force (F) and elastic (F_el), from the
+    positions and the half-step velocities vh [m/s], walls at x_left, x_right [m] moving
+    at v_wall_half [m/s]; returns the stored elastic energy [J] and False if an overlap
+    beyond the limit failed the run."""
+    x, cs = state.x, state.contacts
     n = x.shape[0]
     elastic_energy = 0.0
     for c in range(n + 1):
-        delta, rate = law.overlap(c, n, x, vh, k.radius, k.diameter, x_left, x_right, v_wall_half)
+        delta, rate = law.overlap(c, n, x, vh, chain.radius, chain.diameter, x_left, x_right, v_wall_half)
         if delta > 0.0:
-            if delta > k.overlap_limit:
-                rec.overlap_fault(recordings, c, n, delta, k.diameter, t)
+            if delta > chain.overlap_limit:
+                rec.overlap_fault(recordings, c, n, delta, chain.diameter, t)
                 return elastic_energy, False
-            f_el = law.elastic_force(law.stiffness_of(c, n, k.k_grain, k.k_wall), delta)
+            f_el = law.elastic_force(law.stiffness_of(c, n, chain.k_grain, chain.k_wall), delta)
             phase = cs[c, CS_PHASE]
             if phase == PHASE_OPEN:
                 phase = PHASE_COMPRESSION
-                if fl.episodes:
+                if flags.episodes:
                     # the overlap crossed zero within the step: interpolate its start
-                    rec.open_episode(cs, c, t - _crossing_lag(delta, rate, k.dt), rate)
-            if fl.dissipation and k.ramp:
+                    rec.open_episode(cs, c, t - _crossing_lag(delta, rate, chain.dt), rate)
+            if flags.dissipation and chain.ramp:
                 # continuous in the rate: no state, no step-dependent decision;
                 # the phase only records the sign of the rate
                 phase = PHASE_COMPRESSION if rate >= 0.0 else PHASE_SEPARATION
-                force[c] = law.ramp_eta(rate, k.eta_sep, k.half_width) * f_el
+                force[c] = law.ramp_eta(rate, chain.eta_sep, chain.half_width) * f_el
             else:
-                if fl.dissipation:
-                    phase = law.hysteresis_phase(phase, rate, k.reload_speed)
-                if fl.dissipation and phase == PHASE_SEPARATION:
-                    force[c] = k.eta_sep * f_el
+                if flags.dissipation:
+                    phase = law.hysteresis_phase(phase, rate, chain.reload_speed)
+                if flags.dissipation and phase == PHASE_SEPARATION:
+                    force[c] = chain.eta_sep * f_el
                 else:
                     force[c] = f_el
             cs[c, CS_PHASE] = phase
             elastic[c] = f_el
             elastic_energy += law.stored_energy_at(f_el, delta)
-            if fl.episodes:
+            if flags.episodes:
                 rec.follow_episode(cs, c, t, force[c], delta)
         else:
             if cs[c, CS_PHASE] != PHASE_OPEN:
-                if fl.episodes:
-                    rec.close_episode(cs, c, t - _crossing_lag(delta, rate, k.dt), -rate,
-                                      recording and cs[c, CS_START] >= k.record_from, recordings)
+                if flags.episodes:
+                    rec.close_episode(cs, c, t - _crossing_lag(delta, rate, chain.dt), -rate,
+                                      recording and cs[c, CS_START] >= chain.record_from, recordings)
                 else:
                     cs[c, CS_PHASE] = PHASE_OPEN
             force[c] = 0.0
@@ -214,14 +210,16 @@ def _contact_forces(fl, k, t, recording, x, vh, x_left, x_right, v_wall_half, cs
 
 
 @njit(cache=True, inline="always")
-def _step_energy(fl, k, per, p, ks, v, v_wall, force, elastic, elastic_energy, half_dt):
-    """Trapezoids of the step just taken into period p's integrals; the step's end
-    values become the next step's start values (ks)."""
+def _step_energy(flags, chain, state, recordings, p, v_wall, force, elastic, elastic_energy, half_dt):
+    """Trapezoids of the step just taken into period p's integrals, walls moving at
+    v_wall [m/s]; the step's end values become the next step's start values
+    (state.scalars)."""
+    v, scalars, per_period = state.v, state.scalars, recordings.per_period
     n = v.shape[0]
     kinetic = 0.0
     for i in range(n):
         kinetic += v[i] * v[i]
-    kinetic *= 0.5 * k.mass
+    kinetic *= 0.5 * chain.mass
     power_left = force[0] * v_wall
     power_right = -force[n] * v_wall
     dissipation_rate = 0.0
@@ -229,18 +227,18 @@ def _step_energy(fl, k, per, p, ks, v, v_wall, force, elastic, elastic_energy, h
     # it can be slightly negative inside the band while compressing (F < F_el
     # at rate > 0: the overlap grows against less than the elastic force);
     # the band's separating half more than makes up for it.
-    if fl.dissipation:
+    if flags.dissipation:
         for c in range(n + 1):
             if force[c] < elastic[c]:
                 dissipation_rate -= (elastic[c] - force[c]) * law.closing_rate(c, n, v, v_wall)
-    per[p, PA_KINETIC_INT] += half_dt * (ks[KS_KINETIC] + kinetic)
-    per[p, PA_ELASTIC_INT] += half_dt * (ks[KS_ELASTIC] + elastic_energy)
-    per[p, PA_WORK_LEFT] += half_dt * (ks[KS_POWER_LEFT] + power_left)
-    per[p, PA_WORK_RIGHT] += half_dt * (ks[KS_POWER_RIGHT] + power_right)
-    per[p, PA_DISSIPATED] += half_dt * (ks[KS_DISSIPATION] + dissipation_rate)
-    per[p, PA_DURATION] += k.dt
-    ks[KS_KINETIC] = kinetic
-    ks[KS_ELASTIC] = elastic_energy
-    ks[KS_POWER_LEFT] = power_left
-    ks[KS_POWER_RIGHT] = power_right
-    ks[KS_DISSIPATION] = dissipation_rate
+    per_period[p, PA_KINETIC_INT] += half_dt * (scalars[KS_KINETIC] + kinetic)
+    per_period[p, PA_ELASTIC_INT] += half_dt * (scalars[KS_ELASTIC] + elastic_energy)
+    per_period[p, PA_WORK_LEFT] += half_dt * (scalars[KS_POWER_LEFT] + power_left)
+    per_period[p, PA_WORK_RIGHT] += half_dt * (scalars[KS_POWER_RIGHT] + power_right)
+    per_period[p, PA_DISSIPATED] += half_dt * (scalars[KS_DISSIPATION] + dissipation_rate)
+    per_period[p, PA_DURATION] += chain.dt
+    scalars[KS_KINETIC] = kinetic
+    scalars[KS_ELASTIC] = elastic_energy
+    scalars[KS_POWER_LEFT] = power_left
+    scalars[KS_POWER_RIGHT] = power_right
+    scalars[KS_DISSIPATION] = dissipation_rate
