@@ -39,6 +39,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from granpipe import physics
+from granpipe.kernels.locate import first_crossing   # the kernel's own root search
 
 # ---------------------------------------------------------------- material
 D = 5.0e-3
@@ -108,60 +109,7 @@ def rkn4(case, t, x, v, a0, h, eta):
     return x + h * v + h * h / 6.0 * (a0 + 2.0 * k2), v + h / 6.0 * (a0 + 4.0 * k2 + k3), k3
 
 
-# ---------------------------------------------------------------- event location (kernels/locate.py)
-def _cubic(b, th):
-    return ((b[3] * th + b[2]) * th + b[1]) * th + b[0]
-
-
-def first_crossing(b0, b1, b2, b3, upward):
-    r1 = r2 = 2.0
-    qa, qb = 3.0 * b3, 2.0 * b2
-    if qa == 0.0:
-        if qb != 0.0:
-            r1 = -b1 / qb
-    else:
-        disc = qb * qb - 4.0 * qa * b1
-        if disc >= 0.0:
-            q = -0.5 * (qb + math.copysign(math.sqrt(disc), qb))
-            r1 = q / qa
-            if q != 0.0:
-                r2 = b1 / q
-    if r2 < r1:
-        r1, r2 = r2, r1
-    b = (b0, b1, b2, b3)
-    lo, p_lo = 0.0, b0
-    for piece in range(3):
-        hi = (r1, r2, 1.0)[piece]
-        if not (lo < hi <= 1.0):
-            if piece < 2:
-                continue
-            hi = 1.0
-        p_hi = _cubic(b, hi)
-        if (upward and p_lo <= 0.0 < p_hi) or ((not upward) and p_lo > 0.0 >= p_hi):
-            a_, b_ = lo, hi
-            th = 0.5 * (a_ + b_)
-            for _ in range(64):
-                pm = _cubic(b, th)
-                if (pm > 0.0) == upward:
-                    b_ = th
-                else:
-                    a_ = th
-                slope = (3.0 * b3 * th + 2.0 * b2) * th + b1
-                nxt = th - pm / slope if slope != 0.0 else 0.5 * (a_ + b_)
-                if not a_ < nxt < b_:
-                    nxt = 0.5 * (a_ + b_)
-                if b_ - a_ <= 1e-15:
-                    return b_
-                if abs(nxt - th) <= 1e-15:
-                    return nxt
-                th = nxt
-            return b_
-        lo, p_lo = hi, p_hi
-        if lo >= 1.0:
-            break
-    return 2.0
-
-
+# ---------------------------------------------------------------- event location (kernels/locate.py first_crossing)
 def contact_event(phase, d0, r0, d1, r1, h):
     """(th, kind) of the first switch (compression) or end (separation) in a step."""
     b1 = h * r0

@@ -53,6 +53,7 @@ import xarray as xr
 from granpipe import run_states
 from granpipe.analysis import answer
 from granpipe.analysis.modes import MODES, mode_name as mode_of
+from granpipe.analysis.occupation import starts_against_occupation
 from granpipe.analysis.phase import WALLS
 from granpipe.analysis.states import mode_probabilities
 from granpipe.analysis.sweep import final_state_view
@@ -395,8 +396,6 @@ def _dwell_line(occ: xr.Dataset, n_grains: int) -> str:
 
 def _starts_line(states: xr.Dataset, occ: xr.Dataset, n_grains: int) -> str:
     """How far the starts' levels lie from the long runs' occupation, against noise."""
-    from granpipe.analysis.occupation import starts_against_occupation
-
     far = starts_against_occupation(states, occ, n_grains)
     if not far["Gamma"].size:
         return ""

@@ -605,10 +605,9 @@ def starts_against_occupation(states: xr.Dataset, occ: xr.Dataset, n_grains: int
     the distance that as many draws from the occupation itself reach (:func:`snapshot_noise`).
     Arrays ``Gamma``, ``distance``, ``noise``; empty where they share no point."""
     n_of = states["attractor_n_resonant"].values
+    both = n_grains in states["N"].values and n_grains in occ["N"].values
     rows = []
-    shared = [g for g in states["Gamma"].values if n_grains in occ["N"].values and g in occ["Gamma"].values] \
-        if n_grains in states["N"].values else []
-    for gamma in shared:
+    for gamma in [g for g in states["Gamma"].values if g in occ["Gamma"].values] if both else []:
         index = states["replica_attractor"].sel(N=n_grains, Gamma=gamma).isel(phi=0, f=0).values.ravel()
         levels = n_of[index[index >= 0]]
         share = np.nan_to_num(occ["occupation"].sel(N=n_grains, Gamma=gamma).isel(phi=0, f=0).values[: n_grains + 1])
@@ -617,9 +616,8 @@ def starts_against_occupation(states: xr.Dataset, occ: xr.Dataset, n_grains: int
         starts = np.bincount(levels, minlength=n_grains + 1)[: n_grains + 1] / levels.size
         rows.append((float(gamma), 0.5 * float(np.abs(starts - share / share.sum()).sum()),
                      snapshot_noise(levels.size, share)))
-    gamma, distance, noise = (np.array(column, dtype=float) for column in zip(*rows)) if rows else ([],) * 3
-    return {"Gamma": np.asarray(gamma, float), "distance": np.asarray(distance, float),
-            "noise": np.asarray(noise, float)}
+    table = np.array(rows, dtype=float).reshape(-1, 3)
+    return {"Gamma": table[:, 0], "distance": table[:, 1], "noise": table[:, 2]}
 
 
 # --- Goal 3 and 4 helpers ------------------------------------------------------------
