@@ -44,7 +44,7 @@ from typing import Callable, Iterable, Iterator
 import numpy as np
 import xarray as xr
 
-from granpipe import physics, run_states
+from granpipe import interrupts, physics, run_states
 from granpipe.analysis.summary import scene_of
 from granpipe.counts import MAX_FRAMES, frame_count
 from granpipe.progress import Progress
@@ -464,6 +464,7 @@ def animate(ds: xr.Dataset, output, window=None, speed: float = 1.0, fps: float 
 
         def frames() -> Iterator[np.ndarray]:
             for k, frame in enumerate(chain.frames()):
+                interrupts.check()   # a Ctrl-C that matplotlib swallowed
                 yield frame
                 bar.update(k + 1)
 

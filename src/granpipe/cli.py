@@ -27,11 +27,10 @@ import os
 import re
 import signal
 import sys
-import threading
 from pathlib import Path
 from typing import Sequence
 
-from granpipe import __version__
+from granpipe import __version__, interrupts
 
 
 class UsageError(ValueError):
@@ -649,40 +648,33 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-class _Interrupted(BaseException):
-    """SIGINT or SIGTERM: unwinds like KeyboardInterrupt, so that every
-    ``finally`` and ``except BaseException`` on the way (the temporary file of
-    :func:`granpipe.datasets.write_netcdf`) cleans up before the exit."""
-
-    def __init__(self, signum: int):
-        super().__init__(signum)
-        self.signum = signum
-
-
-def _raise_interrupted(signum, frame) -> None:
-    raise _Interrupted(signum)
-
-
 def main(argv: Sequence[str] | None = None) -> int:
-    from granpipe.scene import SceneError
-    from granpipe.simulate import SimulationError
-
     parser = build_parser()
     args = parser.parse_args(argv)
     # SIGTERM's default action kills at once, leaving a half-written temporary
     # file (tests/test_nothing_lost.py); turn it, and SIGINT, into an exception.
-    # Handlers can only be set from the main thread; main() called elsewhere
-    # keeps the caller's.
-    previous = {}
-    if threading.current_thread() is threading.main_thread():
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            previous[sig] = signal.signal(sig, _raise_interrupted)
+    with interrupts.handled():
+        try:
+            status = _run_command(args)
+        except interrupts.Interrupted as exc:
+            return _report_interrupted(exc)
+        except BaseException:
+            # an interrupt swallowed where it landed can leave a library's state
+            # broken; whatever that raises next is the interrupt's doing
+            if (exc := interrupts.pending()) is not None:
+                return _report_interrupted(exc)
+            raise
+        if status != 0 and (exc := interrupts.pending()) is not None:
+            return _report_interrupted(exc)
+        return status
+
+
+def _run_command(args) -> int:
+    from granpipe.scene import SceneError
+    from granpipe.simulate import SimulationError
+
     try:
         return args.func(args)
-    except _Interrupted as exc:
-        name = signal.Signals(exc.signum).name
-        print(f"granpipe: interrupted by {name}; no output written", file=sys.stderr)
-        return 128 + exc.signum
     except (SceneError, UsageError) as err:   # ResourceError is a SceneError
         print(f"granpipe: error: {err}", file=sys.stderr)
         return 2
@@ -692,9 +684,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as err:   # writing the output failed after the run (disk full, ...)
         print(f"granpipe: error: {err}; no output written", file=sys.stderr)
         return 1
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+
+
+def _report_interrupted(exc: interrupts.Interrupted) -> int:
+    name = signal.Signals(exc.signum).name
+    print(f"granpipe: interrupted by {name}; no output written", file=sys.stderr)
+    return exc.exit_status
 
 
 if __name__ == "__main__":

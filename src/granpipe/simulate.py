@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
-from granpipe import physics, restart
+from granpipe import interrupts, physics, restart
 from granpipe.variables import make_dataset
 from granpipe.kernels import layout as L
 from granpipe.kernels.chain import Flags
@@ -290,6 +290,7 @@ def run_kernel(scene: Scene, progress: bool | None = None,
             chunk = next_chunk_periods(last - first, time.perf_counter() - called)
             done = last - offset
             bar.update(done)
+            interrupts.check()
     finally:
         bar.close()
     return run, time.perf_counter() - start
@@ -340,7 +341,7 @@ def _with_grown_buffer(run: KernelRun, status: int) -> KernelRun:
 
 CHUNK_S = 0.2
 """How long one kernel call should last [s]. Python runs its signal handlers
-(the CLI's SIGTERM and SIGINT, cli.main) only between calls, so this bounds
+(the CLI's SIGTERM and SIGINT, granpipe.interrupts) only between calls, so this bounds
 how long an interrupt waits, as long as one period takes less
 (tests/test_nothing_lost.py). Chunks do not change results: a run continued
 at a period boundary is the run that never stopped (tests/test_kernel_state.py)."""

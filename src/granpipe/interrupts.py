@@ -1,0 +1,70 @@
+"""SIGINT and SIGTERM as an exception that unwinds cleanly and cannot be lost.
+
+The handler raises :class:`Interrupted` wherever the main thread happens to
+be, so that every ``finally`` on the way (the temporary file of
+:func:`granpipe.tempfiles.atomic`) cleans up before the exit. Python drops an
+exception raised inside a weakref callback or a ``__del__`` ("Exception
+ignored in ..."): matplotlib's transform callbacks swallowed a Ctrl-C that
+way and the render went on (tests/test_animation.py). So the handler also
+records the signal, and the long loops call :func:`check` once per frame or
+kernel call to raise it again.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from contextlib import contextmanager
+from typing import Iterator
+
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+_pending: int | None = None
+
+
+class Interrupted(BaseException):
+    """SIGINT or SIGTERM; a BaseException, like KeyboardInterrupt, so that no
+    ``except Exception`` on the way mistakes it for an error."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+    @property
+    def exit_status(self) -> int:
+        return 128 + self.signum
+
+
+def _record_and_raise(signum, frame) -> None:
+    global _pending
+    _pending = signum
+    raise Interrupted(signum)
+
+
+def pending() -> Interrupted | None:
+    """The signal received under :func:`handled`, if any, as its exception."""
+    return None if _pending is None else Interrupted(_pending)
+
+
+def check() -> None:
+    """Raise the received signal again, in case it was swallowed where it landed."""
+    if _pending is not None:
+        raise Interrupted(_pending)
+
+
+@contextmanager
+def handled() -> Iterator[None]:
+    """SIGINT and SIGTERM raise :class:`Interrupted` inside the block.
+    Handlers can only be set from the main thread; elsewhere the caller's stay."""
+    global _pending
+    _pending = None
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in SIGNALS:
+            previous[sig] = signal.signal(sig, _record_and_raise)
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        _pending = None

@@ -1,0 +1,97 @@
+"""A Ctrl-C or SIGTERM is never lost: Python drops an exception raised in a
+weakref callback or a ``__del__``, where matplotlib's transforms caught a
+signal during a render, and the render went on (found under load, by
+tests/test_animation.py's interrupted render). Each case here puts the
+signal exactly there, so the outcome does not depend on timing."""
+
+from __future__ import annotations
+
+import signal
+
+import pytest
+
+# each case raises the signal inside a finaliser on purpose: the warning is the swallowing
+pytestmark = pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+
+from granpipe import animation, interrupts
+from granpipe.cli import main
+from granpipe.datasets import write_netcdf
+from granpipe.scene import Scene
+from granpipe.simulate import simulate
+
+
+class _SignalInFinaliser:
+    """Raises ``sig`` while Python finalises it, where the handler's exception is ignored."""
+
+    def __init__(self, sig: int):
+        self.sig = sig
+
+    def __del__(self):
+        signal.raise_signal(self.sig)
+
+
+def test_a_signal_swallowed_in_a_finaliser_is_raised_again_by_check():
+    with interrupts.handled():
+        _SignalInFinaliser(signal.SIGTERM)   # "Exception ignored in ... __del__"
+        with pytest.raises(interrupts.Interrupted) as raised:
+            interrupts.check()
+    assert raised.value.exit_status == 128 + signal.SIGTERM
+    interrupts.check()   # outside the block nothing is pending
+
+
+@pytest.fixture(scope="module")
+def run_file(tmp_path_factory):
+    scene = Scene.from_dict({"drive": {"Gamma": 20}, "integration": {"periods": 4},
+                             "observables": {"trajectory_windows": [[2, 4]]}})
+    return write_netcdf(simulate(scene), tmp_path_factory.mktemp("run") / "run.nc")
+
+
+def test_a_render_whose_signal_was_swallowed_stops_at_the_next_frame(run_file, tmp_path, monkeypatch, capsys):
+    drawn = []
+    render = animation.ChainFrames.render
+
+    def render_swallowing_a_signal(self, k):
+        drawn.append(k)
+        if k == 2:
+            _SignalInFinaliser(signal.SIGINT)
+        return render(self, k)
+
+    monkeypatch.setattr(animation.ChainFrames, "render", render_swallowing_a_signal)
+    out = tmp_path / "clips"
+    assert main(["animate", str(run_file), "-o", str(out / "chain.gif"), "--fps", "10"]) == 128 + signal.SIGINT
+    assert drawn == [0, 1, 2]
+    assert not out.exists() or list(out.iterdir()) == []
+    assert "interrupted by SIGINT; no output written" in capsys.readouterr().err
+
+
+def test_a_simulation_whose_signal_was_swallowed_stops_after_its_kernel_call(tmp_path, monkeypatch, capsys):
+    from granpipe import simulate as simulate_module
+
+    updates = []
+
+    class ProgressSwallowingASignal(simulate_module._Progress):
+        def update(self, done):
+            updates.append(done)
+            _SignalInFinaliser(signal.SIGTERM)
+
+    monkeypatch.setattr(simulate_module, "_Progress", ProgressSwallowingASignal)
+    out = tmp_path / "run.nc"
+    assert main(["simulate", "--gamma", "20", "--periods", "50", "-o", str(out)]) == 128 + signal.SIGTERM
+    assert len(updates) == 1 and updates[0] < 50
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_error_caused_by_a_swallowed_signal_reports_the_signal(run_file, tmp_path, monkeypatch, capsys):
+    """matplotlib, left broken by the swallowed signal, fails on the next draw
+    with an error of its own; the user pressed Ctrl-C, so that is what the
+    exit says, without a traceback."""
+    def render_broken_by_a_swallowed_signal(self, k):
+        _SignalInFinaliser(signal.SIGINT)
+        raise KeyError("a transform's child")
+
+    monkeypatch.setattr(animation.ChainFrames, "render", render_broken_by_a_swallowed_signal)
+    out = tmp_path / "clips"
+    assert main(["animate", str(run_file), "-o", str(out / "chain.mp4")]) == 128 + signal.SIGINT
+    assert not out.exists() or list(out.iterdir()) == []
+    err = capsys.readouterr().err
+    assert "interrupted by SIGINT" in err and "Traceback" not in err
