@@ -10,8 +10,8 @@ Invariants checked on every run (:func:`check_invariants`):
   kernel's own fault limit, for every contact episode and every sample;
 * grains inside the tube: no grain enters a wall by more than that bound;
 * energy balance closed period by period,
-  energy_start[p+1] - energy_start[p] == wall_work.sum(wall)[p] - dissipated_energy[p],
-  within :func:`balance_tolerance_J`.
+  energy_start[p+1] - energy_start[p] == wall_work.sum(wall)[p] - dissipated_energy[p]
+  (+ gravity_work[p] with gravity on), within :func:`balance_tolerance_J`.
 
 Tolerance of the energy balance. The residual of a period has two sources:
 velocity Verlet's energy is that of a shadow Hamiltonian, which differs from
@@ -73,7 +73,8 @@ def balance_residual_J(ds) -> np.ndarray:
     e = ds.energy_start.values
     w = ds.wall_work.sum("wall").values
     q = ds.dissipated_energy.values
-    return (e[1:] - e[:-1]) - (w[:-1] - q[:-1])
+    g = ds.gravity_work.values if "gravity_work" in ds else np.zeros_like(q)   # recorded with gravity on
+    return (e[1:] - e[:-1]) - (w[:-1] + g[:-1] - q[:-1])
 
 
 def balance_tolerance_J(scene: Scene, ds) -> np.ndarray:
@@ -493,5 +494,62 @@ def test_the_progress_guard_stops_a_stalled_kernel(monkeypatch):
     with pytest.raises(SimulationError, match=(
             r"simulation of N = 5, phi = 0.5, Gamma = 2, f = 50 Hz stopped at t = [0-9.e-]+ s: the event "
             r"integrator made no progress in simulated time in period \d+: 1 moves in a row left its time "
-            r"unchanged")):
+            r"\(nearly\) unchanged")):
         simulate(Scene.from_dict(PRESSED), progress=False)
+
+
+TOUCHING_UNDER_GRAVITY = {"drive": {"Gamma": 2.0}, "effects": {"gravity": True},
+                          "integration": {"integrator": "event", "periods": 2}}
+"""The default chain (grains touching, at rest) under 1 g at Gamma 2: found to hang
+at 7882c2c. The grains pressed together at one speed started and ended a contact
+at overlap 0 and rate 0 over and over (a Zeno cascade, 1e-22 to 1e-18 s a move),
+before 1e-6 s of simulated time; Gamma 1.99 hung too, 1.9999 and 2.0001 did not."""
+
+
+@pytest.mark.parametrize("gamma", [2.0, 1.99])
+def test_touching_chain_under_gravity_does_not_hang(gamma):
+    scene = traced(Scene.from_dict(TOUCHING_UNDER_GRAVITY).replace(drive={"Gamma": gamma}), 2)
+    ds = simulate(scene, progress=False)
+    check_invariants(scene, ds)
+    # a step is at least a graded fraction of a contact: 2 periods of this chain take
+    # a few thousand steps (measured: 1e-4 s took 82), nowhere near a cascade's millions
+    assert ds.attrs["kernel_steps"] < 200_000
+
+
+ZENO_RULE = """
+import sys
+from granpipe.kernels import locate
+from granpipe.kernels.layout import PHASE_BAND, PHASE_OPEN
+original = locate.contact_event
+
+def contact_event_ending_at_rate_zero(phase, d0, r0, d1, r1, h, dissipation, stepping):
+    # the rule before the fix: a band contact at overlap 0 ends at rate 0 too
+    if phase == PHASE_BAND and d0 <= 0.0 and r0 <= 0.0:
+        return 0.0, locate.EV_END, PHASE_OPEN
+    return original(phase, d0, r0, d1, r1, h, dissipation, stepping)
+
+locate.contact_event = contact_event_ending_at_rate_zero
+from granpipe.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_a_zeno_cascade_stops_with_an_error(tmp_path):
+    """The progress guard counts moves that advance the clock by almost nothing:
+    with the old end rule put back (in a pure-Python kernel, NUMBA_DISABLE_JIT,
+    where a function can be swapped), the cascade stops with NO_PROGRESS's
+    message within seconds instead of running for ever."""
+    import os
+    import subprocess
+    import sys
+
+    scene = tmp_path / "scene.yaml"
+    scene.write_text("drive: {Gamma: 2}\neffects: {gravity: true}\nintegration: {periods: 1}\n")
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    done = subprocess.run([sys.executable, "-c", ZENO_RULE, "simulate", "--scene", str(scene),
+                           "-o", str(tmp_path / "run.nc")],
+                          env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 1, done.stderr[-2000:]
+    assert "made no progress in simulated time in period 0" in done.stderr
+    assert "Traceback" not in done.stderr
+    assert not (tmp_path / "run.nc").exists()

@@ -57,8 +57,8 @@ recomputed there, so a run continued at a period boundary is bit-identical.
 Observation never steers: trajectory samples are read off the moves
 (:mod:`granpipe.kernels.samples`), so no flight, step or pair ends at one. A
 progress guard stops the run (layout.NO_PROGRESS) once
-``params[P_STALL_MOVES]`` moves in a row leave the time unchanged, rather
-than spin (simulate.STALL_MOVES_PER_CONTACT says how the bound was chosen).
+``params[P_STALL_MOVES]`` moves in a row leave the time unchanged (or advance
+it by less than LEAST_PROGRESS_PERIODS of a period), rather than spin (simulate.STALL_MOVES_PER_CONTACT says how the bound was chosen).
 """
 
 import math
@@ -110,6 +110,21 @@ assert 2.0 * math.pi / STEPS_PER_PERIOD_MIN <= ROTATION_MAX
 # tests/test_hard_cases.py::test_ramp_collision_energy_ratio,
 # ::test_touching_start_converges).
 BAND_MARGIN = 0.01
+
+# The progress guard counts a move as none when it advances the clock by less
+# than this share of a period (or than a few units in the last place of the
+# clock): a cascade of such moves, a contact ending and starting again at
+# once, advanced 1e-22 to 1e-18 s a move and would need 1e12 moves to reach
+# the period's end. Chosen, not tuned: legitimate moves are at least a graded
+# step, about 1e-4 of a contact and 1e-7 of a period (tests/test_hard_cases.py
+# ::test_a_zeno_cascade_stops_with_an_error).
+LEAST_PROGRESS_PERIODS = 1e-15
+
+
+@njit(cache=True, inline="always")
+def _least_progress_s(chain, t):
+    return max(LEAST_PROGRESS_PERIODS * chain.period, 8.0 * 2.220446049250313e-16 * abs(t))
+
 
 Stepping = namedtuple("Stepping", [
     "mu_grain_kg",      # reduced mass of two grains, m / 2
@@ -264,7 +279,7 @@ def _event_periods(flags, chain, stepping, state, recordings, scratch, pairs, pe
                 sin_t, cos_t = sin1, cos1
                 t_part = pr.tic()
             refresh = t_new == t_free    # the flights' next contact is reached
-            stalled = stalled + 1 if t_new <= t else 0
+            stalled = stalled + 1 if t_new - t <= _least_progress_s(chain, t) else 0
             if rec.stalled(recordings, stalled, chain.stall_moves, p, t):
                 state.scalars[KS_TIME] = t
                 return recordings.counts[RC_STATUS]

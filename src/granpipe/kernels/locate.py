@@ -165,8 +165,12 @@ def contact_event(phase, d0, r0, d1, r1, h, dissipation, stepping):
         th = rate_crossing(r0 <= comp_exit, comp_exit, False, r1, b1, b2, b3, h)
         kind = EV_SWITCH
         target = PHASE_BAND if band else PHASE_SEPARATION
-    elif d0 <= 0.0 and (phase == PHASE_SEPARATION or r0 <= 0.0):
-        # (a band contact that has just started at overlap 0 is growing)
+    elif d0 <= 0.0 and (phase == PHASE_SEPARATION or r0 < 0.0):
+        # (a band contact that has just started at overlap 0 is growing; at rate 0
+        # exactly, grains touching at one speed and pressed together, the step's
+        # end decides: ending it at once restarted it at once, over and over, a
+        # Zeno cascade that hung the kernel at Gamma 2 under gravity,
+        # tests/test_hard_cases.py::test_touching_chain_under_gravity_does_not_hang)
         th = 0.0
         kind = EV_END
     else:
