@@ -494,7 +494,7 @@ def test_the_progress_guard_stops_a_stalled_kernel(monkeypatch):
     with pytest.raises(SimulationError, match=(
             r"simulation of N = 5, phi = 0.5, Gamma = 2, f = 50 Hz stopped at t = [0-9.e-]+ s: the event "
             r"integrator made no progress in simulated time in period \d+: 1 moves in a row left its time "
-            r"\(nearly\) unchanged")):
+            r"unchanged")):
         simulate(Scene.from_dict(PRESSED), progress=False)
 
 
@@ -529,14 +529,18 @@ def contact_event_ending_at_rate_zero(phase, d0, r0, d1, r1, h, dissipation, ste
     return original(phase, d0, r0, d1, r1, h, dissipation, stepping)
 
 locate.contact_event = contact_event_ending_at_rate_zero
+# a pure-Python kernel is slow: a bound of 4 unchanged moves, so 4,000 crawling ones
+import granpipe.simulate
+granpipe.simulate.stall_moves = lambda n_grains: 4
 from granpipe.cli import main
 sys.exit(main(sys.argv[1:]))
 """
 
 
 def test_a_zeno_cascade_stops_with_an_error(tmp_path):
-    """The progress guard counts moves that advance the clock by almost nothing:
-    with the old end rule put back (in a pure-Python kernel, NUMBA_DISABLE_JIT,
+    """The progress guard counts moves that advance the clock by almost nothing
+    (event.CRAWL_MOVES_PER_STALL times its bound of unchanged ones): with the old
+    end rule put back (in a pure-Python kernel, NUMBA_DISABLE_JIT,
     where a function can be swapped), the cascade stops with NO_PROGRESS's
     message within seconds instead of running for ever."""
     import os
@@ -550,6 +554,21 @@ def test_a_zeno_cascade_stops_with_an_error(tmp_path):
                            "-o", str(tmp_path / "run.nc")],
                           env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 1, done.stderr[-2000:]
-    assert "made no progress in simulated time in period 0" in done.stderr
+    # the crawl bound fired (4,000 moves advancing by almost nothing), not the stall one (4)
+    assert "made no progress in simulated time in period 0: 4001 moves in a row" in done.stderr
     assert "Traceback" not in done.stderr
     assert not (tmp_path / "run.nc").exists()
+
+
+def test_a_crawl_that_ends_by_itself_is_not_stopped():
+    """A jammed chain under gravity with the sign switch and no dissipation makes
+    27,003 moves in a row of almost no time near t = 1.5e-7 s, then goes on (found
+    by a random scan of scenes): the crawl bound (832,000 here) lets it, as the
+    guard before it did (0.13 s, 158,476 steps)."""
+    scene = Scene.from_dict({"grains": {"N": 12}, "tube": {"phi": 0.97},
+                             "drive": {"Gamma": 0.3, "frequency_Hz": 25.0},
+                             "contact": {"switch": "hysteresis", "eta_sep": 1.0}, "effects": {"gravity": True},
+                             "integration": {"integrator": "event", "periods": 5}})
+    ds = simulate(scene, progress=False)
+    assert ds.attrs["kernel_steps"] > 27_003
+    assert np.isfinite(ds.energy_start.values).all()

@@ -242,8 +242,8 @@ _FAULTS = {
     L.ORDER_VIOLATED: "grains {i0} and {i1} passed through each other (overlap {value:.4g} m > d)",
     L.NOT_FINITE: "grain {g} has a non-finite position or velocity ({value})",
     L.NO_PROGRESS: "the event integrator made no progress in simulated time in period {index}: {value:.0f} "
-                   "moves in a row left its time (nearly) unchanged, by less than 1e-15 of a period each "
-                   "(a kernel bug: please report the scene)",
+                   "moves in a row left its time unchanged (or advanced it by less than 1e-15 of a period "
+                   "each; a kernel bug: please report the scene)",
 }
 
 

@@ -57,8 +57,8 @@ recomputed there, so a run continued at a period boundary is bit-identical.
 Observation never steers: trajectory samples are read off the moves
 (:mod:`granpipe.kernels.samples`), so no flight, step or pair ends at one. A
 progress guard stops the run (layout.NO_PROGRESS) once
-``params[P_STALL_MOVES]`` moves in a row leave the time unchanged (or advance
-it by less than LEAST_PROGRESS_PERIODS of a period), rather than spin (simulate.STALL_MOVES_PER_CONTACT says how the bound was chosen).
+``params[P_STALL_MOVES]`` moves in a row leave the time unchanged (or
+CRAWL_MOVES_PER_STALL times as many advance it by almost nothing), rather than spin (simulate.STALL_MOVES_PER_CONTACT says how the bound was chosen).
 """
 
 import math
@@ -111,14 +111,17 @@ assert 2.0 * math.pi / STEPS_PER_PERIOD_MIN <= ROTATION_MAX
 # ::test_touching_start_converges).
 BAND_MARGIN = 0.01
 
-# The progress guard counts a move as none when it advances the clock by less
-# than this share of a period (or than a few units in the last place of the
-# clock): a cascade of such moves, a contact ending and starting again at
-# once, advanced 1e-22 to 1e-18 s a move and would need 1e12 moves to reach
-# the period's end. Chosen, not tuned: legitimate moves are at least a graded
-# step, about 1e-4 of a contact and 1e-7 of a period (tests/test_hard_cases.py
-# ::test_a_zeno_cascade_stops_with_an_error).
+# The progress guard also counts moves that advance the clock by less than
+# this share of a period (or than a few units in the last place of the clock),
+# and stops once CRAWL_MOVES_PER_STALL times the stall bound of them come in a
+# row: a cascade of a contact ending and starting again at once advanced 1e-22
+# to 1e-18 s a move and would have needed 1e12 moves to reach the period's end
+# (tests/test_hard_cases.py::test_a_zeno_cascade_stops_with_an_error). Such
+# cascades can also end by themselves: a jammed chain under gravity
+# (N = 12, phi = 0.97, Gamma 0.3, sign switch) made 27,003 in a row and then
+# went on (bound there: 832,000). Chosen, not tuned.
 LEAST_PROGRESS_PERIODS = 1e-15
+CRAWL_MOVES_PER_STALL = 1000
 
 
 @njit(cache=True, inline="always")
@@ -235,6 +238,7 @@ def _event_periods(flags, chain, stepping, state, recordings, scratch, pairs, pe
     t = state.scalars[KS_TIME]
     x_sum = 0.0                      # positions summed at the period's start [m] (gravity work)
     stalled = 0                      # moves in a row that left t unchanged (the progress guard)
+    crawled = 0                      # moves in a row that advanced t by almost nothing (the same)
 
     for p in range(period_from, period_to):
         t_period_end = min((p + 1) * chain.period, chain.end_time)
@@ -279,8 +283,10 @@ def _event_periods(flags, chain, stepping, state, recordings, scratch, pairs, pe
                 sin_t, cos_t = sin1, cos1
                 t_part = pr.tic()
             refresh = t_new == t_free    # the flights' next contact is reached
-            stalled = stalled + 1 if t_new - t <= _least_progress_s(chain, t) else 0
-            if rec.stalled(recordings, stalled, chain.stall_moves, p, t):
+            stalled = stalled + 1 if t_new <= t else 0
+            crawled = crawled + 1 if t_new - t <= _least_progress_s(chain, t) else 0
+            if rec.stalled(recordings, stalled, chain.stall_moves, p, t) or \
+                    rec.stalled(recordings, crawled, CRAWL_MOVES_PER_STALL * chain.stall_moves, p, t):
                 state.scalars[KS_TIME] = t
                 return recordings.counts[RC_STATUS]
             if refresh and event_kind == EV_NONE and c_free >= 0:

@@ -1,0 +1,73 @@
+"""Does any scene hang the kernel? Random scenes, each run under a watchdog.
+
+Scenes are drawn from a fixed seed over the hard corners of the parameter
+space (N 1-20, phi 0.05-0.97, Gamma 0-80 and just off round values, f 10-100
+Hz, ramp or sign switch, eta_sep 0.5-1, gravity on or off, 16-64 contact
+steps), 5 periods each, from the default touching start. A run that has not
+returned after --watchdog seconds is a hang: the scan prints its scene and
+the stack, and stops (faulthandler). A run that stops with a clear
+SimulationError (an overlap beyond the fault limit, no progress) is counted,
+not a failure of the scan.
+
+    python benchmarks/scan_scenes.py [--first 0] [--count 160] [--watchdog 90]
+
+Measured 2026-12-24 (160 scenes, about 2 min): 151 ran; 9 stopped with a
+SimulationError, none hung. Of the 9, 3 at an overlap beyond the fault limit
+(Gamma 40-80, phi 0.05-0.97, 10-50 Hz) and 6 with no progress, all from the
+touching start under gravity: at Gamma 0 (seeds 5, 81, 87, at t = 0), and with
+the sign switch or without dissipation (127, 134, 135, within 3e-8 s). At
+8abecc5 the kernel hung on seed 127 (and on the default chain under gravity at
+Gamma 2, tests/test_hard_cases.py).
+"""
+
+from __future__ import annotations
+
+import argparse
+import faulthandler
+import json
+import time
+from collections import Counter
+
+import numpy as np
+
+from granpipe.scene import Scene
+from granpipe.simulate import SimulationError, simulate
+
+
+def random_scene(seed: int) -> dict:
+    rng = np.random.default_rng(seed)
+    gamma = rng.choice([0, 0.3, 1, 1.5, 2, 2.5, 3, 5, 10, 20, 40, 80]) * rng.choice([1, 1, 0.99, 1.01])
+    return {"grains": {"N": int(rng.choice([1, 2, 3, 5, 8, 12, 20]))},
+            "tube": {"phi": float(rng.choice([0.05, 0.2, 0.5, 0.7, 0.9, 0.97]))},
+            "drive": {"Gamma": float(np.round(gamma, 4)), "frequency_Hz": float(rng.choice([10, 25, 50, 100]))},
+            "contact": {"switch": str(rng.choice(["ramp", "hysteresis"])),
+                        "eta_sep": float(rng.choice([0.5, 0.9, 1.0]))},
+            "effects": {"gravity": bool(rng.random() < 0.5)},
+            "integration": {"periods": 5, "contact_steps": int(rng.choice([16, 32, 64]))}}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--first", type=int, default=0, help="first seed")
+    parser.add_argument("--count", type=int, default=160, help="number of scenes")
+    parser.add_argument("--watchdog", type=float, default=90.0, help="seconds before a run counts as hung")
+    args = parser.parse_args()
+    outcomes: Counter = Counter()
+    for seed in range(args.first, args.first + args.count):
+        spec = random_scene(seed)
+        faulthandler.dump_traceback_later(args.watchdog, exit=True)
+        print(f"scene {seed}: {json.dumps(spec)}", flush=True)
+        start = time.perf_counter()
+        try:
+            ds = simulate(Scene.from_dict(spec), progress=False)
+            outcomes["ran"] += 1
+            print(f"  ran, {time.perf_counter() - start:.2f} s, {ds.attrs['kernel_steps']} steps", flush=True)
+        except SimulationError as err:
+            outcomes["stopped"] += 1
+            print(f"  stopped, {time.perf_counter() - start:.2f} s: {err}", flush=True)
+        faulthandler.cancel_dump_traceback_later()
+    print(f"{args.count} scenes: {outcomes['ran']} ran, {outcomes['stopped']} stopped with an error, none hung")
+
+
+if __name__ == "__main__":
+    main()
