@@ -87,7 +87,7 @@ def new_contacts(n):
                     force=zeros.copy())
 
 
-@njit(cache=True, **NO_REFCOUNT)
+@njit(cache=True, inline="always")
 def gather(cs, pair_grain, cluster):
     """Roles, stepped grains, closed and watched contacts from the contacts' phases and
     the closed-form pairs (pair_grain[i] >= 0: grain i is in one)."""
@@ -194,33 +194,62 @@ def closed_forces(chain, cs, cluster, evaluation):
         evaluation.force[c] = eta * elastic
 
 
-@njit(cache=True, **NO_REFCOUNT)
+@njit(cache=True, inline="always")
 def evaluate_all(chain, state, off, vw, start, end, acc, inv_mass):
     """Every contact's overlap, rate and force into start (and end, whose forces the
     stages overwrite: an open contact's stay 0) and every grain's acceleration [m/s^2]
     into acc, from the state (x, v, contacts' phases) with the walls displaced by off
     [m] moving at vw [m/s]: after an event, and at a period's start, where the step
-    sequence restarts from the state alone."""
-    x, v, cs = state.x, state.v, state.contacts
-    n = x.shape[0]
+    sequence restarts from the state alone. Inlined, like gather: a call passed the
+    bundles' hundreds of words on the stack (docs/performance.md)."""
+    n = state.x.shape[0]
     for c in range(n + 1):
-        d, rate = law.overlap(c, n, x, v, chain.radius, chain.diameter, chain.x_left0 + off, chain.x_right0 + off,
-                              vw)
-        root = 0.0
-        elastic = 0.0
-        force = 0.0
-        if cs[c, CS_PHASE] != PHASE_OPEN and d > 0.0:
-            root = math.sqrt(d)
-            elastic = law.stiffness_of(c, n, chain.k_grain, chain.k_wall) * d * root
-            force = law.eta(cs[c, CS_PHASE], rate, chain.eta_sep, chain.half_width) * elastic
-        for evaluation in (start, end):
-            evaluation.overlap[c] = d
-            evaluation.rate[c] = rate
-            evaluation.root[c] = root
-            evaluation.elastic[c] = elastic
-            evaluation.force[c] = force
+        _evaluate_contact(chain, state, off, vw, start, end, c)
     for i in range(n):
         acc[i] = grain_acceleration(start.force, i, inv_mass, chain.gravity)
+
+
+@njit(cache=True, inline="always")
+def evaluate_phase_change(chain, state, off, vw, start, end, acc, inv_mass, c):
+    """What :func:`evaluate_all` would change after closed contact c changed phase (a
+    switch or a reload: no contact opened or closed, so the roles and lists stand):
+    c's force with its new eta, both wall contacts at the walls (off, vw) anchored at
+    the event (the step's end had them from the walls' rotation), and the
+    accelerations of their grains. The other watched contacts' values at the step's
+    end are already those evaluate_all would compute (the same x, v, phases and
+    formulas), and the unwatched ones' are not read before the next full restart: the
+    run is the same, bit for bit (benchmarks/kernel_digest.py)."""
+    n = state.x.shape[0]
+    _evaluate_contact(chain, state, off, vw, start, end, 0)
+    _evaluate_contact(chain, state, off, vw, start, end, n)
+    _evaluate_contact(chain, state, off, vw, start, end, c)
+    acc[0] = grain_acceleration(start.force, 0, inv_mass, chain.gravity)
+    acc[n - 1] = grain_acceleration(start.force, n - 1, inv_mass, chain.gravity)
+    if c > 0:
+        acc[c - 1] = grain_acceleration(start.force, c - 1, inv_mass, chain.gravity)
+    if c < n:
+        acc[c] = grain_acceleration(start.force, c, inv_mass, chain.gravity)
+
+
+@njit(cache=True, inline="always")
+def _evaluate_contact(chain, state, off, vw, start, end, c):
+    """Contact c's overlap, rate, root, F_el and F from the state into start and end (see evaluate_all)."""
+    x, v, cs = state.x, state.v, state.contacts
+    n = x.shape[0]
+    d, rate = law.overlap(c, n, x, v, chain.radius, chain.diameter, chain.x_left0 + off, chain.x_right0 + off, vw)
+    root = 0.0
+    elastic = 0.0
+    force = 0.0
+    if cs[c, CS_PHASE] != PHASE_OPEN and d > 0.0:
+        root = math.sqrt(d)
+        elastic = law.stiffness_of(c, n, chain.k_grain, chain.k_wall) * d * root
+        force = law.eta(cs[c, CS_PHASE], rate, chain.eta_sep, chain.half_width) * elastic
+    for evaluation in (start, end):
+        evaluation.overlap[c] = d
+        evaluation.rate[c] = rate
+        evaluation.root[c] = root
+        evaluation.elastic[c] = elastic
+        evaluation.force[c] = force
 
 
 @njit(cache=True, inline="always")

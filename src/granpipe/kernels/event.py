@@ -70,8 +70,8 @@ from granpipe.kernels import probes as pr
 from granpipe.kernels import recorders as rec
 from granpipe.kernels.chain import read_chain, read_flags
 from granpipe.kernels.cluster import (
-    SZ_CLOSED, SZ_STEPPED, accelerations, closed_forces, evaluate_all, gather, keep_end, new_cluster,
-    new_contacts, watched_geometry,
+    SZ_CLOSED, SZ_STEPPED, accelerations, closed_forces, evaluate_all, evaluate_phase_change, gather, keep_end,
+    new_cluster, new_contacts, watched_geometry,
 )
 from granpipe.kernels.contact import ramp_collision_coefficients
 from granpipe.kernels.flight import fly, next_contact
@@ -283,7 +283,10 @@ def _event_periods(flags, chain, stepping, state, recordings, scratch, pairs, pe
             released = release_pairs(flags, chain, stepping, state, recordings, pairs, t, p)
             t_part = pr.toc(pr.P_PAIRS_RELEASE, t_part)
             if released or refresh:
-                _restart(chain, stepping, state, scratch, pairs, sin_t, cos_t)
+                if not released and (event_kind == EV_SWITCH or event_kind == EV_RELOAD):
+                    _restart_phase_change(chain, stepping, state, scratch, event_c, sin_t, cos_t)
+                else:
+                    _restart(chain, stepping, state, scratch, pairs, sin_t, cos_t)
                 t_part = pr.toc(pr.P_RESTART, t_part)
                 t_free, c_free = next_contact(chain, flags.wall_motion, x, v, cluster.role, t, t_period_end)
                 pr.toc(pr.P_NEXT_CONTACT, t_part)
@@ -330,6 +333,15 @@ def _restart(chain, stepping, state, scratch, pairs, sin_t, cos_t):
     off, vw, _ = walls(sin_t, cos_t, chain.amplitude, chain.omega)
     gather(state.contacts, pairs.grain, scratch.cluster)
     evaluate_all(chain, state, off, vw, scratch.start, scratch.end, scratch.stages.acc, stepping.inv_mass)
+
+
+@njit(cache=True, inline="always")
+def _restart_phase_change(chain, stepping, state, scratch, c, sin_t, cos_t):
+    """:func:`_restart` after contact c only changed phase, for what that changed
+    (cluster.evaluate_phase_change): a third of the restarts at N = 5, f = 50 Hz."""
+    off, vw, _ = walls(sin_t, cos_t, chain.amplitude, chain.omega)
+    evaluate_phase_change(chain, state, off, vw, scratch.start, scratch.end, scratch.stages.acc, stepping.inv_mass,
+                          c)
 
 
 @njit(cache=True, inline="always")
