@@ -39,7 +39,8 @@ PART_NAMES = (
     "events",            # applying an event (pair_window included)
     "pair_window",       # the proof that a pair may be taken in closed form
     "pairs_release",     # releasing the closed-form pairs that have ended
-    "restart",           # roles and every contact's force after an event (gather, evaluate_all)
+    "restart",           # roles and every contact's force after an event (gather, evaluate_all), or
+                         # after a phase change only what it changed (evaluate_phase_change)
     "next_contact",      # next contact among flying grains and walls (wall roots)
     "loop",              # one pass of the driver's loop, everything included (the rest: the
                          # move's horizon, the loop's own tests, the probes themselves)
