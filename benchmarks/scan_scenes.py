@@ -11,13 +11,12 @@ not a failure of the scan.
 
     python benchmarks/scan_scenes.py [--first 0] [--count 160] [--watchdog 90]
 
-Measured 2026-12-24 (160 scenes, about 2 min): 151 ran; 9 stopped with a
-SimulationError, none hung. Of the 9, 3 at an overlap beyond the fault limit
-(Gamma 40-80, phi 0.05-0.97, 10-50 Hz) and 6 with no progress, all from the
-touching start under gravity: at Gamma 0 (seeds 5, 81, 87, at t = 0), and with
-the sign switch or without dissipation (127, 134, 135, within 3e-8 s). At
-8abecc5 the kernel hung on seed 127 (and on the default chain under gravity at
-Gamma 2, tests/test_hard_cases.py).
+Measured 2026-12-24 (160 scenes, about 2 min): 156 ran; 4 stopped with a
+SimulationError, all at an overlap beyond the fault limit (Gamma 79-81 at
+10 Hz: a user's step or fault limit to change, as the message says); none
+hung. At 9833cb6, 151 ran and 9 stopped: also 5 touching starts under
+gravity without a ramp band that made no progress (fixed in kernels/locate.py
+since). At 8abecc5 the kernel hung on such scenes (tests/test_hard_cases.py).
 """
 
 from __future__ import annotations

@@ -572,3 +572,22 @@ def test_a_crawl_that_ends_by_itself_is_not_stopped():
     ds = simulate(scene, progress=False)
     assert ds.attrs["kernel_steps"] > 27_003
     assert np.isfinite(ds.energy_start.values).all()
+
+
+@pytest.mark.parametrize("switch, eta_sep, gamma", [("hysteresis", 0.9, 0.0), ("ramp", 1.0, 0.0),
+                                                    ("hysteresis", 0.9, 1.98), ("ramp", 1.0, 5.0)])
+def test_a_chain_at_rest_under_gravity_settles(switch, eta_sep, gamma):
+    """The touching start under gravity without a ramp band (the sign switch, or the
+    ramp without dissipation): a contact that starts at rest, pressed on, switched to
+    separation at once and ended at once, over and over, and the run stopped with
+    NO_PROGRESS at t = 0 (Gamma 0) or within 3e-8 s (found by benchmarks/scan_scenes.py
+    at 9833cb6). Now it runs, keeps the invariants, and at Gamma 0 the chain rests
+    on the left wall: with dissipation every grain is slower than 1 mm/s at the end
+    (without it the chain keeps oscillating on the wall, its energy balance closed)."""
+    scene = traced(Scene.from_dict({"drive": {"Gamma": gamma}, "effects": {"gravity": True},
+                                    "contact": {"switch": switch, "eta_sep": eta_sep},
+                                    "integration": {"integrator": "event", "periods": 3}}), 3)
+    ds = simulate(scene, progress=False)
+    check_invariants(scene, ds)
+    if gamma == 0.0 and eta_sep < 1.0:
+        assert np.abs(ds.final_v.values).max() < 1e-3

@@ -162,7 +162,12 @@ def contact_event(phase, d0, r0, d1, r1, h, dissipation, stepping):
                 th = 0.0
             kind = EV_START
     elif phase == PHASE_COMPRESSION:
-        th = rate_crossing(r0 <= comp_exit, comp_exit, False, r1, b1, b2, b3, h)
+        # at the exit rate already: switch now, but not a contact that has just
+        # started at rest (overlap 0, rate 0 without a band) and is pressed on
+        # (the rate rises): switching it at once ended and restarted it at once,
+        # over and over (tests/test_hard_cases.py::test_a_chain_at_rest_under_gravity_settles)
+        at_exit = r0 < comp_exit or (r0 == comp_exit and (d0 > 0.0 or r1 <= comp_exit))
+        th = rate_crossing(at_exit, comp_exit, False, r1, b1, b2, b3, h)
         kind = EV_SWITCH
         target = PHASE_BAND if band else PHASE_SEPARATION
     elif d0 <= 0.0 and (phase == PHASE_SEPARATION or r0 < 0.0):
