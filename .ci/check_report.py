@@ -86,8 +86,14 @@ window.addEventListener("load", function () {""" + NAVIGATION + """  const repor
       await wait(500);
       const name = path.split("/").pop();  // the data URI of a result names its file
       if (name.endsWith(".html")) {
-        const frame = document.querySelector(`#app iframe[src*="filename=${name};"]`);
-        report[path] = frame ? await Promise.race([pageImageWidth(frame.getAttribute("src")), wait(8000).then(() => 0)]) : 0;
+        // polled, and the decode tried again: under load the frame can come after the
+        // first look, and a decode lose its race against the (virtual-time) timeout
+        // (CI on d1de28c: fig2_positions_G20 read 0; the same report passed 3 of 3 after)
+        const frame = await until(() => document.querySelector(`#app iframe[src*="filename=${name};"]`), 20);
+        let width = 0;
+        for (let tries = 0; frame && !width && tries < 3; tries++)
+          width = await Promise.race([pageImageWidth(frame.getAttribute("src")), wait(8000).then(() => 0)]);
+        report[path] = width;
         continue;
       }
       const img = document.querySelector(`#app img[src*="filename=${name};"]`);
