@@ -30,7 +30,7 @@ from granpipe import interrupts, physics, restart
 from granpipe.variables import make_dataset
 from granpipe.kernels import layout as L
 from granpipe.kernels.chain import Flags
-from granpipe.kernels.event import run_event
+from granpipe.kernels.event import LEAST_PROGRESS_PERIODS, run_event
 from granpipe.kernels.verlet import run_verlet
 from granpipe.progress import Progress as _Progress
 from granpipe.resources import trajectory_capacity
@@ -242,8 +242,8 @@ _FAULTS = {
     L.ORDER_VIOLATED: "grains {i0} and {i1} passed through each other (overlap {value:.4g} m > d)",
     L.NOT_FINITE: "grain {g} has a non-finite position or velocity ({value})",
     L.NO_PROGRESS: "the event integrator made no progress in simulated time in period {index}: {value:.0f} "
-                   "moves in a row left its time unchanged (or advanced it by less than 1e-15 of a period "
-                   "each; a kernel bug: please report the scene)",
+                   "moves in a row left its time unchanged (or advanced it by less than "
+                   f"{LEAST_PROGRESS_PERIODS:g} of a period each; a kernel bug: please report the scene)",
 }
 
 

@@ -58,10 +58,12 @@ Observation never steers: trajectory samples are read off the moves
 (:mod:`granpipe.kernels.samples`), so no flight, step or pair ends at one. A
 progress guard stops the run (layout.NO_PROGRESS) once
 ``params[P_STALL_MOVES]`` moves in a row leave the time unchanged (or
-CRAWL_MOVES_PER_STALL times as many advance it by almost nothing), rather than spin (simulate.STALL_MOVES_PER_CONTACT says how the bound was chosen).
+CRAWL_MOVES_PER_STALL times as many advance it by almost nothing), rather
+than spin (simulate.STALL_MOVES_PER_CONTACT says how the bound was chosen).
 """
 
 import math
+import sys
 from collections import namedtuple
 
 from granpipe.kernels.compiled import NO_REFCOUNT, njit
@@ -122,11 +124,12 @@ BAND_MARGIN = 0.01
 # went on (bound there: 832,000). Chosen, not tuned.
 LEAST_PROGRESS_PERIODS = 1e-15
 CRAWL_MOVES_PER_STALL = 1000
+CLOCK_ROUNDING = 8.0 * sys.float_info.epsilon   # a few units in the last place of t
 
 
 @njit(cache=True, inline="always")
 def _least_progress_s(chain, t):
-    return max(LEAST_PROGRESS_PERIODS * chain.period, 8.0 * 2.220446049250313e-16 * abs(t))
+    return max(LEAST_PROGRESS_PERIODS * chain.period, CLOCK_ROUNDING * abs(t))
 
 
 Stepping = namedtuple("Stepping", [
