@@ -33,6 +33,16 @@ if ! command -v slurmctld >/dev/null || ! command -v slurmd >/dev/null \
     apt-get install -y -qq --no-install-recommends slurm-wlm munge >/dev/null
 fi
 
+pid_alive() { [[ -s "$1" ]] && kill -0 "$(cat "$1")" 2>/dev/null; }
+
+# A run killed before stop.sh (a session that ended mid-CI) leaves its jobs
+# in the controller's saved state and its scripts in slurmd's spool. A new
+# controller recovers them, holds the node's CPUs for jobs nobody runs, and
+# the node never turns idle. With no daemon of ours alive, nothing there is
+# anyone's, so start from empty state.
+if ! pid_alive "$STATE/slurmctld.pid" && ! pid_alive "$STATE/slurmd.pid"; then
+    rm -rf "$STATE/slurmctld" "$STATE/slurmd"
+fi
 mkdir -p "$STATE"/{slurmctld,slurmd}
 host="$(hostname -s)"
 cpus="$(nproc)"
@@ -96,7 +106,6 @@ if ! munge -n >/dev/null 2>&1; then
 fi
 munge -n | unmunge >/dev/null
 
-pid_alive() { [[ -s "$1" ]] && kill -0 "$(cat "$1")" 2>/dev/null; }
 pid_alive "$STATE/slurmctld.pid" || slurmctld -i
 pid_alive "$STATE/slurmd.pid" || slurmd
 
