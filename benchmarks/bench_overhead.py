@@ -7,7 +7,7 @@ into a scratch folder: each run simulated, summarised from memory and kept
 in the job's checkpoint folder, then the batch's two files written once.
 
 Overhead is everything the job spends outside the kernel (the kernel's own
-``wall_clock_s`` per run): building the run's Dataset, the summary, the
+``wall_clock_s`` per run): the run's variables, the summary, the
 checkpoint and the batch files. Process start-up and compilation are left
 out: one short run first compiles (or loads) the kernels, and one call the
 analysis's compiled change-point search (loading it from numba's cache cost
@@ -67,7 +67,7 @@ def main() -> None:
     other = total - t.kernel - t.analysis - t.io - (t.simulate - t.kernel)
     print(f"{n} runs, N = 5, phi = 0.5, f = 50 Hz, Gamma = 20, {args.periods} periods")
     print(f"kernel          {t.kernel / n:.4f} s/run")
-    print(f"simulate, rest  {(t.simulate - t.kernel) / n:.4f} s/run  (the run's Dataset)")
+    print(f"simulate, rest  {(t.simulate - t.kernel) / n:.4f} s/run  (the run's variables)")
     print(f"analysis        {t.analysis / n:.4f} s/run  (summarize_run)")
     print(f"I/O             {t.io / n:.4f} s/run  (checkpoints, batch files)")
     print(f"other           {other / n:.4f} s/run")

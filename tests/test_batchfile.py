@@ -45,6 +45,31 @@ def test_every_run_comes_back_bit_for_bit_through_a_file(tmp_path):
         xr.testing.assert_identical(back, original)
 
 
+def test_a_file_defined_before_it_is_written_reads_back_as_xarray_writes_it(tmp_path, monkeypatch):
+    """granpipe.datasets writes every variable after defining them all; xarray's
+    to_netcdf order (each written as it is defined) gives the same file to read:
+    values, attributes, encodings (chunks, filters, fill values, text as chars)."""
+    from granpipe import datasets
+
+    packed = batchfile.pack(RUNS, INDEX, "test").assign(flag=("run", np.array([True, False, True])))
+    ours = write_netcdf(packed, tmp_path / "ours.nc")
+    monkeypatch.setattr(datasets._DefineThenWrite, "set_variables", xr.backends.NetCDF4DataStore.set_variables)
+    theirs = write_netcdf(packed, tmp_path / "theirs.nc")
+    with xr.open_dataset(ours) as a, xr.open_dataset(theirs) as b:
+        a.load(), b.load()
+        assert list(a.variables) == list(b.variables)
+        xr.testing.assert_identical(a.drop_attrs(deep=False), b.drop_attrs(deep=False))
+        stamped = ("history", datasets.DIGEST_ATTRIBUTE)        # the time of writing, and a digest over it
+        assert {k: v for k, v in a.attrs.items() if k not in stamped} == \
+               {k: v for k, v in b.attrs.items() if k not in stamped}
+        for name in a.variables:
+            mine, expected = dict(a[name].encoding), dict(b[name].encoding)
+            mine.pop("source"), expected.pop("source")
+            assert repr(mine) == repr(expected), name       # repr: a NaN fill value equals itself
+    back = open_dataset(ours)                                 # checksums and digest hold
+    assert back["flag"].dtype == bool and list(back["flag"].values) == [True, False, True]
+
+
 def test_text_is_stored_as_compressed_checksummed_characters_and_reads_back_as_numpy_str(tmp_path):
     """granpipe.datasets.TEXT: variable-length strings sit in a heap that no filter
     compresses (run_meta, ~4.5 kB of JSON a run, was most of a summaries file)."""
@@ -183,8 +208,8 @@ def test_checkpoints_round_trip_and_a_damaged_one_is_skipped(tmp_path):
     cut.write_bytes(cut.read_bytes()[:40])
     found = batchfile.load_checkpoints(tmp_path)
     assert set(found) == {"k1"}
-    xr.testing.assert_identical(found["k1"]["run"], RUNS["G20_r0"])
-    xr.testing.assert_identical(found["k1"]["summary"], RUNS["G20_r2"])
+    xr.testing.assert_identical(found["k1"]["run"].to_dataset(), RUNS["G20_r0"])
+    xr.testing.assert_identical(found["k1"]["summary"].to_dataset(), RUNS["G20_r2"])
 
 
 def test_a_view_offers_each_variable_as_the_run_holds_it():

@@ -121,17 +121,17 @@ def test_killed_while_writing_leaves_nothing(sig, tmp_path):
 
 
 def test_interrupted_write_keeps_the_previous_file(tmp_path, monkeypatch):
-    """In process: an interrupt inside to_netcdf removes the temporary file and
+    """In process: an interrupt while the file is written removes the temporary file and
     leaves an existing output untouched."""
     ds = simulate(Scene().replace(integration={"dt_s": 1.0e-7, "periods": 2}), progress=False)
     path = write_netcdf(ds, tmp_path / "run.nc")
     before = path.read_bytes()
 
-    def half_write(self, target, *args, **kwargs):
-        Path(target).write_bytes(b"\x89HDF\r\n\x1a\n" + b"\0" * 1000)
+    def half_write(self, store, *args, **kwargs):
+        store.ds.createDimension("period", 2)     # the temporary file exists, part-written
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(xr.Dataset, "to_netcdf", half_write)
+    monkeypatch.setattr(xr.Dataset, "dump_to_store", half_write)   # where write_netcdf hands xarray the data
     with pytest.raises(KeyboardInterrupt):
         write_netcdf(ds, path)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.nc"]

@@ -66,7 +66,7 @@ def test_reused_runs_equal_simulated_ones_and_new_analysis_code_resummarises(tmp
 def test_a_job_killed_half_way_keeps_its_finished_runs(tmp_path, monkeypatch):
     from granpipe import simulate as simulate_module
 
-    real, calls = simulate_module.simulate, []
+    real, calls = simulate_module.simulate_contents, []
 
     def dies_on_the_third(*args, **kwargs):
         calls.append(1)
@@ -74,11 +74,11 @@ def test_a_job_killed_half_way_keeps_its_finished_runs(tmp_path, monkeypatch):
             raise KeyboardInterrupt  # as a kill between two runs leaves it
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(simulate_module, "simulate", dies_on_the_third)
+    monkeypatch.setattr(simulate_module, "simulate_contents", dies_on_the_third)
     with pytest.raises(KeyboardInterrupt):
         job(tmp_path, runs(replicas=4))
     assert not (tmp_path / "runs.nc").exists() and len(list((tmp_path / "checkpoints").glob("*.ckpt"))) == 2
-    monkeypatch.setattr(simulate_module, "simulate", real)
+    monkeypatch.setattr(simulate_module, "simulate_contents", real)
     t = job(tmp_path, runs(replicas=4))
     assert (t.simulated, t.reused) == (2, 2)
     clean = tmp_path / "clean"
@@ -93,7 +93,7 @@ def test_a_damaged_previous_file_or_checkpoint_is_made_again(tmp_path):
     data = (tmp_path / "runs.nc").read_bytes()
     (tmp_path / "runs.nc").write_bytes(data[: len(data) // 2])   # as a cut copy leaves it
     (tmp_path / "checkpoints").mkdir()
-    (tmp_path / "checkpoints" / ("0" * 64 + ".ckpt")).write_bytes(b"GRANPIPE-CHECKPOINT-1\n cut off")
+    (tmp_path / "checkpoints" / ("0" * 64 + ".ckpt")).write_bytes(batchfile.CHECKPOINT_MAGIC + b" cut off")
     t = job(tmp_path, runs())
     assert t.simulated == 2
     open_dataset(tmp_path / "runs.nc")  # whole again
@@ -109,7 +109,7 @@ def test_a_batch_of_runs_alone_summarises_nothing_and_reuses_its_runs(tmp_path, 
     a killed job's checkpoints and the previous file are reused as for any batch."""
     from granpipe import simulate as simulate_module
 
-    real, calls = simulate_module.simulate, []
+    real, calls = simulate_module.simulate_contents, []
 
     def dies_on_the_second(*args, **kwargs):
         calls.append(1)
@@ -117,10 +117,10 @@ def test_a_batch_of_runs_alone_summarises_nothing_and_reuses_its_runs(tmp_path, 
             raise KeyboardInterrupt
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(simulate_module, "simulate", dies_on_the_second)
+    monkeypatch.setattr(simulate_module, "simulate_contents", dies_on_the_second)
     with pytest.raises(KeyboardInterrupt):
         runs_only_job(tmp_path, runs(replicas=3))
-    monkeypatch.setattr(simulate_module, "simulate", real)
+    monkeypatch.setattr(simulate_module, "simulate_contents", real)
     t = runs_only_job(tmp_path, runs(replicas=3))
     assert (t.simulated, t.reused, t.analysis) == (2, 1, 0.0)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["runs.nc"]

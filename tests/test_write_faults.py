@@ -82,7 +82,7 @@ def test_write_error_is_an_os_error_naming_the_file(tmp_path, monkeypatch):
     def full(self, *args, **kwargs):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(xr.Dataset, "to_netcdf", full)
+    monkeypatch.setattr(xr.Dataset, "dump_to_store", full)   # where write_netcdf hands xarray the data
     with pytest.raises(WriteError, match=r"out.nc: cannot be written: No space left on device \(.* MB free"):
         write_netcdf(xr.Dataset(), tmp_path / "out.nc")
     monkeypatch.setattr("pathlib.Path.write_text", full)

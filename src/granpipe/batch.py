@@ -4,7 +4,9 @@ A job simulates each run of its batch and summarises it in one process (the
 start-up of a job costs seconds, more than most runs). The summary is made
 from the run the kernel returned, in memory; the job writes two files, the
 batch's runs and the batch's summaries, each one dataset along ``run``
-(granpipe.batchfile), once, at its end, and reads neither back.
+(granpipe.batchfile), once, at its end, and reads neither back. Runs and
+summaries travel as :class:`granpipe.variables.Contents`, not Datasets: the
+only Dataset a job makes is each file's.
 
 Every run has a key (granpipe.store.recipe_key): its scene (its start
 included), the attributes that say how it started and the digest of the
@@ -29,6 +31,7 @@ reuse such a run (its summary reads the rows): it simulates it again.
 
 from __future__ import annotations
 
+import json
 import sys
 import time
 from dataclasses import dataclass, field
@@ -42,6 +45,7 @@ from granpipe.datasets import CorruptDatasetError, open_dataset, write_netcdf
 from granpipe.scene import Scene
 from granpipe.starts import replica_attrs, replica_scene
 from granpipe.store import recipe_key
+from granpipe.variables import Contents
 from granpipe.workflow.plan import step_scene
 
 
@@ -69,12 +73,13 @@ class Results:
         self.previous = _previous(runs_path, summaries_path)
         self.kept = batchfile.load_checkpoints(checkpoints)
         timings.io += time.perf_counter() - start
-        self.runs: dict[str, xr.Dataset] = {}
-        self.summaries: dict[str, xr.Dataset] = {}
+        self.runs: dict[str, Contents | xr.Dataset] = {}
+        self.summaries: dict[str, Contents | xr.Dataset] = {}
         self.index: dict[str, dict] = {}
 
-    def get(self, name: str, run_key: str, summary_key: str | None, make_run: Callable[[], xr.Dataset],
-            summarise: Callable[[xr.Dataset], xr.Dataset] | None, index: Mapping[str, object]) -> xr.Dataset:
+    def get(self, name: str, run_key: str, summary_key: str | None, make_run: Callable[[], Contents],
+            summarise: Callable[[Contents | xr.Dataset], Contents] | None,
+            index: Mapping[str, object]) -> Contents | xr.Dataset:
         """The run ``name`` (reused by key, else made) with its summary (none where
         ``summarise`` is None); the run."""
         t = self.timings
@@ -141,8 +146,8 @@ class Results:
         self.timings.io += time.perf_counter() - start
 
 
-def _key_dataset(summary_key: str | None) -> xr.Dataset:
-    return xr.Dataset(attrs={} if summary_key is None else {"summary_key": summary_key})
+def _key_dataset(summary_key: str | None) -> Contents:
+    return Contents({}, (), {} if summary_key is None else {"summary_key": summary_key})
 
 
 def _previous(runs_path: Path, summaries_path: Path | None) -> dict[str, Callable]:
@@ -174,19 +179,20 @@ def _previous(runs_path: Path, summaries_path: Path | None) -> dict[str, Callabl
     return out
 
 
-def _summariser(analysis: Mapping[str, object]) -> Callable[[xr.Dataset], xr.Dataset]:
-    from granpipe.analysis import summarize_run
+def _summariser(analysis: Mapping[str, object], scene: Scene) -> Callable[[Contents | xr.Dataset], Contents]:
+    """summarize_run's summary of a run of ``scene`` (carried, not read back from the run)."""
+    from granpipe.analysis.summary import summary_contents
 
-    return lambda run: summarize_run(run, **analysis)
+    return lambda run: summary_contents(run, **analysis, scene=scene)
 
 
-def _simulator(scene: Scene, attrs: Mapping[str, object], continue_from=None) -> Callable[[], xr.Dataset]:
-    def make() -> xr.Dataset:
-        from granpipe.simulate import simulate
+def _simulator(scene: Scene, attrs: Mapping[str, object], continue_from=None) -> Callable[[], Contents]:
+    def make() -> Contents:
+        from granpipe.simulate import simulate_contents
 
-        ds = simulate(scene, progress=False, continue_from=continue_from)
-        ds.attrs.update(attrs)
-        return ds
+        run = simulate_contents(scene, progress=False, continue_from=continue_from)
+        run.attrs.update(attrs)
+        return run
     return make
 
 
@@ -215,16 +221,22 @@ def replica_batch(runs: Mapping[str, Mapping], runs_path: str | Path, summaries_
     timings = Timings()
     results = Results(runs_path, summaries_path, Path(checkpoints), timings)
     seed, scale = int(replicas["seed"]), float(replicas["velocity_scale"])
-    summarise = None if summaries_path is None else _summariser(analysis)
+    points: dict[str, Scene] = {}    # a point's replicas share its scene: validated once
     for name, spec in runs.items():
         replica = int(spec["replica"])
-        scene = replica_scene(Scene.from_dict(spec["scene"]), seed, replica, scale)
+        text = json.dumps(spec["scene"], sort_keys=True)
+        if text not in points:
+            points[text] = Scene.from_dict(spec["scene"])
+        scene = replica_scene(points[text], seed, replica, scale)
         attrs = {"start_origin": "replica", **replica_attrs(seed, replica, scale)}
         key = recipe_key({"kind": "run", "scene": scene.to_dict(), "attrs": attrs, "code": sources["simulation"]})
         point = {"Gamma": _number(scene.drive.Gamma), "phi": _number(scene.tube.phi), "N": scene.grains.N,
                  "f": scene.drive.frequency_Hz, "replica": replica}
-        summary = None if summarise is None else summary_key(key, analysis, sources["analysis"])
-        results.get(name, key, summary, _simulator(scene, attrs), summarise, point)
+        if summaries_path is None:
+            results.get(name, key, None, _simulator(scene, attrs), None, point)
+        else:
+            results.get(name, key, summary_key(key, analysis, sources["analysis"]), _simulator(scene, attrs),
+                        _summariser(analysis, scene), point)
     results.write(runs_path, summaries_path, runs_path.stem)
     print(f"{timings.simulated} simulated, {timings.reused} reused; kernel {timings.kernel:.2f} s, "
           f"analysis {timings.analysis:.2f} s, I/O {timings.io:.2f} s", file=sys.stderr)
@@ -267,7 +279,6 @@ def continuation_sweep(steps: list[Mapping], direction: str, continuation: Mappi
     timings = Timings()
     results = Results(runs_path, summaries_path, Path(checkpoints), timings)
     analysis = step_analysis(continuation)
-    summarise = _summariser(analysis)
     parent = None
     previous_gamma = None
     for index, step in enumerate(steps):
@@ -280,7 +291,7 @@ def continuation_sweep(steps: list[Mapping], direction: str, continuation: Mappi
                           "code": sources["simulation"]})
         where = {"Gamma": float(step["Gamma"]), "step": index, "seed": -1}
         branch = results.get(f"G{step['Gamma']:g}_branch", key, summary_key(key, analysis, sources["analysis"]),
-                             _simulator(scene, attrs, parent), summarise, where)
+                             _simulator(scene, attrs, parent), _summariser(analysis, scene), where)
         for k, (label, seed) in enumerate(seeds_of(step, min_state_periods).items()):
             seed_run = open_dataset(seed["run"])
             attrs = {"start_origin": "seed", "direction": direction, "seed_state": label,
@@ -289,7 +300,7 @@ def continuation_sweep(steps: list[Mapping], direction: str, continuation: Mappi
             key = recipe_key({"kind": "seed", "scene": scene.to_dict(), "attrs": attrs,
                               "code": sources["simulation"]})
             results.get(f"G{step['Gamma']:g}_seed{k}", key, summary_key(key, analysis, sources["analysis"]),
-                        _simulator(scene, attrs, seed_run), summarise, {**where, "seed": k})
+                        _simulator(scene, attrs, seed_run), _summariser(analysis, scene), {**where, "seed": k})
         parent = branch
         previous_gamma = float(step["Gamma"])
         print(f"step {index}, Gamma = {step['Gamma']:g}: {time.perf_counter() - start:.2f} s", file=sys.stderr)

@@ -59,6 +59,7 @@ import xarray as xr
 from granpipe import __version__
 from granpipe.datasets import netcdf_attr
 from granpipe.tempfiles import atomic
+from granpipe.variables import REGISTRY, Contents, cf_attrs
 
 RUN_DIM = "run"
 REFERENCE_SEPARATOR = "::"
@@ -100,7 +101,7 @@ def _same(a: np.ndarray, b: np.ndarray) -> bool:
     return a.shape == b.shape and bool(np.all(_plain_values(a) == _plain_values(b)))
 
 
-def _shared_dims(runs: list[xr.Dataset]) -> set[str]:
+def _shared_dims(runs: list[xr.Dataset | Contents]) -> set[str]:
     """Dims of the same size and coordinates in every run: stacked along ``run``."""
     dims = set().union(*(ds.sizes for ds in runs))
     shared = set()
@@ -198,7 +199,7 @@ def _compact(ds: xr.Dataset) -> tuple[xr.Dataset, dict | None]:
     return ds.drop_vars(names), {**inputs, "names": names, "attrs": attrs, "coords": coords}
 
 
-def pack(runs: Mapping[str, xr.Dataset], index: Mapping[str, Mapping[str, object]],
+def pack(runs: Mapping[str, xr.Dataset | Contents], index: Mapping[str, Mapping[str, object]],
          title: str, impacts: str = "rows") -> xr.Dataset:
     """One dataset of the ``runs`` ({name: Dataset}), with ``index`` ({name:
     {field: value}}, the same fields for every run) as coordinates along ``run``;
@@ -466,75 +467,88 @@ def select(batch: xr.Dataset, **where: float) -> str:
 
 # --- checkpoints: a job's finished runs while the job goes on -------------------
 
-def _dataset_arrays(ds: xr.Dataset, prefix: str) -> tuple[dict[str, np.ndarray], dict]:
-    arrays, meta = {}, {"attrs": {k: _attr_json(v) for k, v in ds.attrs.items()}, "variables": {}}
-    for i, (name, var) in enumerate(ds.variables.items()):
-        arrays[f"{prefix}{i}"] = _plain_values(np.asarray(var.values))
-        meta["variables"][name] = {"array": f"{prefix}{i}", "dims": list(var.dims),
-                                   "attrs": {k: _jsonable(v) for k, v in var.attrs.items()},
-                                   "coord": name in ds.coords}
-    return arrays, meta
+def _part_header(ds: xr.Dataset | Contents) -> tuple[list[np.ndarray], dict]:
+    """The arrays of ``ds`` in its variables' order and their header: per variable its
+    name, dims, dtype and shape in columns, and its attributes only where they are
+    not the registry's (a run and its summary hold ~120 variables: a header of a
+    dict per variable took as long to encode as the data to write)."""
+    arrays, header = [], {"attrs": {k: _attr_json(v) for k, v in ds.attrs.items()}, "names": [], "dims": [],
+                          "dtypes": [], "shapes": [], "coords": [], "attrs_of": {}}
+    for name, var in ds.variables.items():
+        values = _plain_values(np.asarray(var.values))      # tobytes() writes C order
+        arrays.append(values)
+        header["names"].append(name)
+        header["dims"].append(list(var.dims))
+        header["dtypes"].append(values.dtype.str)
+        header["shapes"].append(list(values.shape))
+        if not (name in REGISTRY and var.attrs == cf_attrs(name)):
+            header["attrs_of"][name] = {k: _jsonable(v) for k, v in var.attrs.items()}
+    header["coords"] = [name for name in header["names"] if name in ds.coords]
+    return arrays, header
 
 
-def _arrays_dataset(arrays, meta: dict) -> xr.Dataset:
-    data, coords = {}, {}
-    for name, spec in meta["variables"].items():
-        var = xr.Variable(tuple(spec["dims"]), arrays[spec["array"]], attrs=spec["attrs"])
-        (coords if spec["coord"] else data)[name] = var
-    return xr.Dataset(data, coords=coords, attrs=meta["attrs"])
+def _part_contents(payload: bytes, offset: int, header: dict) -> tuple[Contents, int]:
+    """The part that :func:`_part_header` wrote from ``offset`` of the payload, and the offset after it."""
+    variables = {}
+    for name, dims, dtype, shape in zip(header["names"], header["dims"], header["dtypes"], header["shapes"]):
+        dtype = np.dtype(dtype)
+        count = int(np.prod(shape))
+        values = np.frombuffer(payload, dtype=dtype, count=count, offset=offset).reshape(shape).copy()
+        offset += count * dtype.itemsize
+        attrs = header["attrs_of"][name] if name in header["attrs_of"] else cf_attrs(name)
+        variables[name] = xr.Variable(tuple(dims), values, attrs=attrs)
+    return Contents(variables, header["coords"], header["attrs"]), offset
 
 
-CHECKPOINT_MAGIC = b"GRANPIPE-CHECKPOINT-1\n"
+CHECKPOINT_MAGIC = b"GRANPIPE-CHECKPOINT-2\n"
 
 
-def save_checkpoint(folder: str | Path, key: str, parts: Mapping[str, xr.Dataset]) -> Path:
+def save_checkpoint(folder: str | Path, key: str, parts: Mapping[str, xr.Dataset | Contents]) -> Path:
     """Keep ``parts`` ({"run": ds, "summary": ds}) of the run ``key`` in ``folder``, atomically.
 
-    One file: a JSON header (each array's dtype, shape and place, the
-    datasets' dims and attributes, a CRC-32 of the data) and the arrays' raw
-    bytes after it. Not .npz: zip's per-member cost made a checkpoint cost
-    30 ms for a run of 0.4 s (benchmarks/bench_overhead.py); this costs ~1 ms.
+    One file: a JSON header (each part's variables, dims, dtypes, shapes and
+    attributes, a CRC-32 of the data) and the arrays' raw bytes after it, in
+    the header's order. Not .npz: zip's per-member cost made a checkpoint cost
+    30 ms for a run of 0.4 s (benchmarks/bench_overhead.py); this costs ~1.5 ms.
     """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    arrays, meta = {}, {}
-    for j, (part, ds) in enumerate(parts.items()):
-        part_arrays, meta[part] = _dataset_arrays(ds, f"p{j}_")
-        arrays.update(part_arrays)
-    places, chunks, offset = {}, [], 0
-    for name, values in arrays.items():
-        data = np.ascontiguousarray(values).tobytes()
-        places[name] = {"dtype": values.dtype.str, "shape": list(values.shape), "offset": offset, "size": len(data)}
-        chunks.append(data)
-        offset += len(data)
-    payload = b"".join(chunks)
-    header = json.dumps({"datasets": meta, "arrays": places, "crc32": zlib.crc32(payload)},
-                        allow_nan=True).encode()
+    chunks, headers, crc = [], {}, 0
+    for part, ds in parts.items():
+        arrays, headers[part] = _part_header(ds)
+        for values in arrays:
+            chunk = values.tobytes()
+            crc = zlib.crc32(chunk, crc)
+            chunks.append(chunk)
+    header = json.dumps({"parts": headers, "crc32": crc}, allow_nan=True).encode()
     path = folder / f"{key}.ckpt"
     # not flushed to disk: after a crash a torn checkpoint fails its CRC and its run is made again
     with atomic(path, durable=False) as tmp, open(tmp, "wb") as file:
-        file.write(CHECKPOINT_MAGIC + len(header).to_bytes(8, "little") + header + payload)
+        file.write(CHECKPOINT_MAGIC + len(header).to_bytes(8, "little") + header)
+        file.writelines(chunks)
     return path
 
 
-def _read_checkpoint(path: Path) -> dict[str, xr.Dataset]:
+def _read_checkpoint(path: Path) -> dict[str, Contents]:
     raw = path.read_bytes()
     if not raw.startswith(CHECKPOINT_MAGIC):
-        raise ValueError("not a granpipe checkpoint")
+        raise ValueError("not a granpipe checkpoint of this version")
     at = len(CHECKPOINT_MAGIC)
     length = int.from_bytes(raw[at:at + 8], "little")
     header = json.loads(raw[at + 8:at + 8 + length])
     payload = raw[at + 8 + length:]
     if zlib.crc32(payload) != header["crc32"]:
         raise ValueError("its data do not match their CRC-32")
-    arrays = {name: np.frombuffer(payload, dtype=np.dtype(p["dtype"]), count=int(np.prod(p["shape"])),
-                                  offset=p["offset"]).reshape(p["shape"]).copy()
-              for name, p in header["arrays"].items()}
-    return {part: _arrays_dataset(arrays, m) for part, m in header["datasets"].items()}
+    parts, offset = {}, 0
+    for part, part_header in header["parts"].items():
+        parts[part], offset = _part_contents(payload, offset, part_header)
+    if offset != len(payload):
+        raise ValueError(f"its header accounts for {offset} bytes of data, the file holds {len(payload)}")
+    return parts
 
 
-def load_checkpoints(folder: str | Path) -> dict[str, dict[str, xr.Dataset]]:
-    """{key: {part: Dataset}} of every sound checkpoint in ``folder`` (a damaged one is skipped:
+def load_checkpoints(folder: str | Path) -> dict[str, dict[str, Contents]]:
+    """{key: {part: Contents}} of every sound checkpoint in ``folder`` (a damaged one is skipped:
     its run is simulated again)."""
     found = {}
     for path in sorted(Path(folder).glob("*.ckpt")) if Path(folder).is_dir() else []:

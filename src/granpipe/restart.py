@@ -61,6 +61,7 @@ from granpipe.kernels import layout as L
 from granpipe.kernels.chain import Flags, read_chain
 from granpipe.scene import Scene, SceneError
 from granpipe.stored_state import PERIOD, STATE_PARTS
+from granpipe.variables import Contents
 
 
 class ContinuationError(SceneError):
@@ -139,7 +140,7 @@ def final_state_digest(ds: xr.Dataset) -> str:
 
 def parent_scene(ds: xr.Dataset) -> Scene:
     """The scene a run was made with, from its ``scene`` attribute."""
-    text = ds.attrs.get("scene") if isinstance(ds, xr.Dataset) else None
+    text = ds.attrs.get("scene") if isinstance(ds, (xr.Dataset, Contents)) else None
     if not isinstance(text, str):
         raise ContinuationError("continue_from must be a run Dataset of granpipe simulate (or one read back "
                                 "with granpipe.datasets.open_dataset), with its scene in the attributes")

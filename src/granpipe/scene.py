@@ -38,6 +38,7 @@ that limit is the machine's, not the scene's.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import numbers
@@ -537,7 +538,13 @@ class Scene:
         return cls.from_dict(data)
 
     def to_dict(self) -> dict[str, Any]:
-        return json.loads(json.dumps(dataclasses.asdict(self)))
+        return json.loads(self._json_in_field_order)
+
+    @functools.cached_property
+    def _json_in_field_order(self) -> str:
+        # made once: a scene is frozen, and a batch job asks each run's scene for
+        # its dict or JSON three times (its key, its start, its attributes)
+        return json.dumps(dataclasses.asdict(self))
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), sort_keys=True)

@@ -142,11 +142,66 @@ def cf_attrs(name: str) -> dict[str, str]:
     return attrs
 
 
-def make_dataset(data_vars: Mapping[str, np.ndarray], coords: Mapping[str, np.ndarray],
-                 attrs: Mapping[str, object], leading_dims: tuple[str, ...] = ()) -> xr.Dataset:
-    """A Dataset whose every variable is registered, has the registered
-    dimensions (after ``leading_dims``, for data variables: a sweep's
-    Gamma, phi, N, f) and carries CF attributes."""
+class Contents:
+    """A dataset's variables and attributes without an xarray Dataset: what a
+    batch job carries from the kernel to its files (granpipe.batch).
+
+    Making a Dataset merges its variables and builds an index for each
+    coordinate: 1.3 ms for a run and 1.9 ms for a summary, a tenth of a
+    replica batch's overhead (benchmarks/bench_overhead.py), for indexes that
+    nothing in a batch job reads. Offers what the analysis, the checkpoints
+    and granpipe.batchfile.pack read of a Dataset (``variables``, ``coords``,
+    ``data_vars``, ``attrs``, ``sizes``, ``ds[name]``, ``name in ds``,
+    ``drop_vars``); :meth:`to_dataset` is the Dataset itself, variables in
+    the same order."""
+
+    __slots__ = ("variables", "coords", "attrs", "sizes")
+
+    def __init__(self, variables: Mapping[str, xr.Variable], coord_names, attrs: Mapping[str, object]):
+        coord_names = set(coord_names)
+        # a Dataset's order: data variables, then coordinates
+        self.variables = {**{n: v for n, v in variables.items() if n not in coord_names},
+                          **{n: v for n, v in variables.items() if n in coord_names}}
+        self.coords = {n: v for n, v in self.variables.items() if n in coord_names}
+        self.attrs = dict(attrs)
+        self.sizes = _sizes(self.variables)
+
+    @property
+    def data_vars(self) -> dict[str, xr.Variable]:
+        return {n: v for n, v in self.variables.items() if n not in self.coords}
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.variables
+
+    def __getitem__(self, name: str) -> xr.Variable:
+        return self.variables[name]
+
+    def drop_vars(self, names) -> "Contents":
+        gone = set(names)
+        if gone - set(self.variables):
+            raise ValueError(f"These variables cannot be found: {sorted(gone - set(self.variables))}")
+        return Contents({n: v for n, v in self.variables.items() if n not in gone},
+                        set(self.coords) - gone, self.attrs)
+
+    def to_dataset(self) -> xr.Dataset:
+        return xr.Dataset(self.data_vars, coords=self.coords, attrs=self.attrs)
+
+
+def _sizes(variables: Mapping[str, xr.Variable]) -> dict[str, int]:
+    """Each dim's size, refusing two sizes for one dim (as a Dataset does)."""
+    sizes: dict[str, int] = {}
+    for name, var in variables.items():
+        for dim, size in zip(var.dims, var.shape):
+            if sizes.setdefault(dim, size) != size:
+                raise ValueError(f"variable {name!r}: dim {dim!r} has size {size}, another variable's {sizes[dim]}")
+    return sizes
+
+
+def make_contents(data_vars: Mapping[str, np.ndarray], coords: Mapping[str, np.ndarray],
+                  attrs: Mapping[str, object], leading_dims: tuple[str, ...] = ()) -> Contents:
+    """The :class:`Contents` whose every variable is registered, has the
+    registered dimensions (after ``leading_dims``, for data variables: a
+    sweep's Gamma, phi, N, f) and carries CF attributes."""
     def checked(name: str, values, leading: tuple[str, ...]) -> xr.Variable:
         if name not in REGISTRY:
             raise KeyError(f"variable {name!r} is not in the granpipe registry")
@@ -154,14 +209,20 @@ def make_dataset(data_vars: Mapping[str, np.ndarray], coords: Mapping[str, np.nd
         values = np.asarray(values)
         if values.ndim != len(dims):
             raise ValueError(f"variable {name!r} needs dims {dims}, got shape {values.shape}")
-        return xr.Variable(dims, values, attrs=cf_attrs(name))
+        if values.dtype.kind in "OMm":      # objects, datetimes: xarray's own conversion
+            return xr.Variable(dims, values, attrs=cf_attrs(name))
+        # numbers, bools and text as they are: xarray would take them unchanged, at 2.5x the cost
+        return xr.Variable(dims, values, attrs=cf_attrs(name), fastpath=True)
 
-    ds = xr.Dataset(
-        {name: checked(name, values, leading_dims) for name, values in data_vars.items()},
-        coords={name: checked(name, values, ()) for name, values in coords.items()},
-        attrs={"Conventions": "CF-1.10", "granpipe_version": __version__, **attrs},
-    )
-    return ds
+    variables = {name: checked(name, values, leading_dims) for name, values in data_vars.items()}
+    variables.update({name: checked(name, values, ()) for name, values in coords.items()})
+    return Contents(variables, coords, {"Conventions": "CF-1.10", "granpipe_version": __version__, **attrs})
+
+
+def make_dataset(data_vars: Mapping[str, np.ndarray], coords: Mapping[str, np.ndarray],
+                 attrs: Mapping[str, object], leading_dims: tuple[str, ...] = ()) -> xr.Dataset:
+    """:func:`make_contents` as a Dataset."""
+    return make_contents(data_vars, coords, attrs, leading_dims).to_dataset()
 
 
 # --- analysis (granpipe.analysis) ---------------------------------------------

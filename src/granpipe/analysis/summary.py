@@ -68,7 +68,7 @@ import numpy as np
 import xarray as xr
 
 from granpipe.analysis import energy, impacts, modes, phase, steady
-from granpipe.variables import make_dataset
+from granpipe.variables import Contents, make_contents
 from granpipe.scene import Scene
 
 TRANSIENT_MODE = "transient"
@@ -124,6 +124,22 @@ def _classify_range(ds: xr.Dataset, start: int, end: int, n_grains: int,
     if not recorded.any():
         return None
     return modes.classify(counts[recorded], phases[recorded], level[recorded], n_grains)
+
+
+class _Classifier:
+    """:func:`_classify_range` over one run, each range classified once: a state
+    that is one segment has that segment's range (most do), and the window may be
+    one too; classifying is 40 % of a summary's time."""
+
+    def __init__(self, ds: xr.Dataset, n_grains: int, energy_scale_J: float):
+        self.ds, self.n_grains, self.energy_scale_J = ds, n_grains, energy_scale_J
+        self.done: dict[tuple[int, int], modes.Classification | None] = {}
+
+    def __call__(self, start, end) -> modes.Classification | None:
+        key = (int(start), int(end))
+        if key not in self.done:
+            self.done[key] = _classify_range(self.ds, *key, self.n_grains, self.energy_scale_J)
+        return self.done[key]
 
 
 def _wall_diagnostics(c: modes.Classification | None) -> dict[str, np.ndarray]:
@@ -185,9 +201,9 @@ def _state_table(segments: steady.Segments, seg_n: list[int], seg_transient: lis
 
 
 def _window_variables(ds: xr.Dataset, scene: Scene, window: tuple[int, int], energy_window: tuple[int, int],
-                      n_grains: int, e_1: float) -> dict[str, np.ndarray]:
+                      classify: "_Classifier") -> dict[str, np.ndarray]:
     """The mode, impact and phase diagnostics over the analysis window, energies over the energy window."""
-    win = _classify_range(ds, *window, n_grains, e_1)
+    win = classify(*window)
     data = dict(
         n_resonant=win.n_resonant, n_resonant_count=win.n_count, rules_agree=win.rules_agree,
         energy_level=win.energy_level, impact_presence=win.impact_presence,
@@ -219,10 +235,10 @@ def _switch_variables(segments: steady.Segments, states: _StateTable, window: tu
     )
 
 
-def _state_variables(ds: xr.Dataset, scene: Scene, states: _StateTable, n_grains: int,
-                     e_1: float) -> dict[str, np.ndarray]:
+def _state_variables(ds: xr.Dataset, scene: Scene, states: _StateTable,
+                     classify: "_Classifier") -> dict[str, np.ndarray]:
     """The state table: each state's range, n, mode diagnostics and energies."""
-    diag = [_wall_diagnostics(_classify_range(ds, int(a), int(b), n_grains, e_1)) for a, b in states.ranges()]
+    diag = [_wall_diagnostics(classify(a, b)) for a, b in states.ranges()]
     energies = [energy.energy_stats(ds, scene, int(a), int(b), max(int(n), 0))
                 for (a, b), n in zip(states.ranges(), states.n)]
     data = dict(
@@ -310,7 +326,17 @@ def summarize_run(ds: xr.Dataset, window=None, energy_window=None,
     (``contact_episodes`` too, since zero would claim none happened) and the
     attribute ``contact_durations`` says why.
     """
-    scene = scene_of(ds)
+    return summary_contents(ds, window, energy_window, penalty_scale, min_segment_periods).to_dataset()
+
+
+def summary_contents(ds: xr.Dataset | Contents, window=None, energy_window=None,
+                     penalty_scale: float = steady.PENALTY_SCALE,
+                     min_segment_periods: int = steady.MIN_SEGMENT_PERIODS,
+                     scene: Scene | None = None) -> Contents:
+    """:func:`summarize_run` as :class:`granpipe.variables.Contents`, for a job that
+    stores the summary without needing its Dataset (granpipe.batch); ``scene``: the
+    run's scene where the caller holds it (else read from the run's attributes)."""
+    scene = scene_of(ds) if scene is None else scene
     n_grains = scene.grains.N
     first = steady.first_recorded_period(ds)
     default_window, default_energy_window = default_windows(ds.sizes["period"], first)
@@ -320,14 +346,14 @@ def summarize_run(ds: xr.Dataset, window=None, energy_window=None,
     e_1 = energy.master_energy_J(scene, 1)
     segments = steady.detect_segments(ds, e_1, penalty_scale, min_segment_periods)
     seg_transient = [bool(s == 0 and segments.transient_end > 0) for s in range(len(segments.starts))]
-    seg_class = [_classify_range(ds, int(a), int(b), n_grains, e_1)
-                 for a, b in zip(segments.starts, segments.ends)]
+    classify = _Classifier(ds, n_grains, e_1)
+    seg_class = [classify(a, b) for a, b in zip(segments.starts, segments.ends)]
     seg_n = [-1 if t else c.n_resonant for t, c in zip(seg_transient, seg_class)]
     states = _state_table(segments, seg_n, seg_transient, n_grains)
 
-    data = _window_variables(ds, scene, window, energy_window, n_grains, e_1)
+    data = _window_variables(ds, scene, window, energy_window, classify)
     data.update(_switch_variables(segments, states, window, energy_window))
-    data.update(_state_variables(ds, scene, states, n_grains, e_1))
+    data.update(_state_variables(ds, scene, states, classify))
     data.update(_final_state_variables(data, int(data["window_final_state"])))
     data.update(_segment_variables(segments, seg_class, seg_n, states))
     episodes_recorded = "episode_start" in ds
@@ -336,5 +362,5 @@ def summarize_run(ds: xr.Dataset, window=None, energy_window=None,
 
     coords = {"wall": np.array(phase.WALLS), "state": np.arange(states.count),
               "segment": np.arange(len(segments.starts)), "contact_kind": np.array(impacts.CONTACT_KINDS)}
-    return make_dataset(data, coords, _summary_attrs(ds, window, energy_window, penalty_scale,
-                                                     min_segment_periods, episodes_recorded))
+    return make_contents(data, coords, _summary_attrs(ds, window, energy_window, penalty_scale,
+                                                      min_segment_periods, episodes_recorded))
