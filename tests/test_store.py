@@ -57,10 +57,14 @@ def test_reused_runs_equal_simulated_ones_and_new_analysis_code_resummarises(tmp
     t = job(reused, runs(replicas=3), sources={**SOURCES, "analysis": "ana2"})
     assert (t.simulated, t.reused) == (2, 1) and t.analysis > 0
     a, b = open_dataset(fresh / "runs.nc"), open_dataset(reused / "runs.nc")
-    for name in ("energy_start", "final_x", "final_v", "impact_time"):
+    for name in ("energy_start", "final_x", "final_v", "impact_count", "largest_impact_phase"):
         np.testing.assert_array_equal(a[name].values, b[name].values)   # bit for bit
     s = open_dataset(reused / "summaries.nc")
     assert len(set(s["summary_key"].values)) == 3
+    # the reused run was summarised again from its file, which has no impact rows: the same summary
+    fresh_summaries = open_dataset(fresh / "summaries.nc")
+    for name in ("E_t", "n_resonant", "state_start", "mean_impact_phase", "impact_count_regularity"):
+        np.testing.assert_array_equal(s[name].values, fresh_summaries[name].values)
 
 
 def test_a_job_killed_half_way_keeps_its_finished_runs(tmp_path, monkeypatch):
@@ -130,23 +134,38 @@ def test_a_batch_of_runs_alone_summarises_nothing_and_reuses_its_runs(tmp_path, 
     job(summarised, runs(replicas=3))
     alone, with_summaries = open_dataset(tmp_path / "runs.nc"), open_dataset(summarised / "runs.nc")
     assert "summary_key" not in alone.variables
-    for name in ("energy_start", "kinetic_energy", "final_x", "run_key"):
+    for name in ("energy_start", "kinetic_energy", "final_x", "run_key", "impact_count", "largest_impact_force"):
         np.testing.assert_array_equal(alone[name].values, with_summaries[name].values)
-    # the runs alone keep their per-period impact records, not their impact rows
-    assert "impact_time" not in alone.variables and "impact_time" in with_summaries.variables
-    for name in batchfile.run_names(alone):
-        full, compact = batchfile.unpack(with_summaries, name), batchfile.unpack(alone, name)
-        for var in ("impact_count", "largest_impact_phase", "largest_impact_force", "kinetic_energy"):
-            assert compact[var].dtype == full[var].dtype, var
-            np.testing.assert_array_equal(compact[var].values, full[var].values)
-        assert batchfile.IMPACT_ROWS_ATTR in compact.attrs and batchfile.IMPACT_ROWS_ATTR not in full.attrs
 
 
-def test_a_summarised_job_makes_again_a_run_kept_without_its_impact_rows(tmp_path):
-    """A scan that another study comes to hold is summarised: its summaries read the
-    impact rows, which a batch of runs alone did not keep, so its runs are made again."""
+def test_runs_files_keep_impact_records_and_not_impact_rows(tmp_path):
+    """No summary and no figure reads a run's per-impact rows: a batch file keeps the
+    per-period records (in their own types) and says that the rows are not stored;
+    the records are those of the run that the kernel returned."""
+    from granpipe.scene import Scene
+    from granpipe.simulate import simulate
+    from granpipe.starts import replica_scene
+
+    job(tmp_path, runs(replicas=2))
+    stored = open_dataset(tmp_path / "runs.nc")
+    assert "impact_time" not in stored.variables and batchfile.IMPACT_ROWS_ATTR in stored.attrs
+    direct = simulate(replica_scene(Scene.from_dict(SCENE), REPLICAS["seed"], 1, 1.0), progress=False)
+    compact = batchfile.unpack(stored, "G20_r1")
+    for var in ("impact_count", "largest_impact_phase", "largest_impact_force", "kinetic_energy"):
+        assert compact[var].dtype == direct[var].dtype, var
+        np.testing.assert_array_equal(compact[var].values, direct[var].values)
+    assert batchfile.IMPACT_ROWS_ATTR in compact.attrs and "impact_time" in direct
+
+
+def test_a_summarised_job_reuses_a_run_of_a_batch_of_runs_alone(tmp_path):
+    """A scan that another study comes to hold is summarised from the runs it has:
+    none is made again, and the summaries are those of runs simulated for them."""
     runs_only_job(tmp_path, runs())
     t = job(tmp_path, runs())
-    assert (t.simulated, t.reused) == (2, 0)
-    assert "impact_time" in open_dataset(tmp_path / "runs.nc").variables
-    assert job(tmp_path, runs()).reused == 2
+    assert (t.simulated, t.reused) == (0, 2)
+    fresh = tmp_path / "fresh"
+    fresh.mkdir()
+    job(fresh, runs())
+    a, b = open_dataset(tmp_path / "summaries.nc"), open_dataset(fresh / "summaries.nc")
+    for name in ("E_t", "n_resonant", "mean_impact_phase", "state_end"):
+        np.testing.assert_array_equal(a[name].values, b[name].values)

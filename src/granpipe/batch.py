@@ -22,11 +22,15 @@ A batch whose studies read only its runs (the studies read as levels, such as
 the occupation study: granpipe.workflow.plan.check_occupation_studies) is
 simulated without summaries (:func:`replica_batch` with no summaries file): a summary of a 20,000-period
 run cost up to 1.7 times its kernel (the change-point search grows with the
-square of the run's length where the run does not switch). Its file keeps each
-run's per-period impact records and not its per-impact rows (granpipe.batchfile,
-``impacts="records"``), which nothing of those studies reads: the occupation
-study's files go from 887 MB to 543 MB (77 to 47 B a period). A job that summarises its runs does not
-reuse such a run (its summary reads the rows): it simulates it again.
+square of the run's length where the run does not switch).
+
+A runs file keeps each run's per-period impact records and not its per-impact
+rows (granpipe.batchfile, ``impacts="records"``): no summary and no figure
+reads the rows (a summary made from a run without them is the same, bit for
+bit: tests/test_store.py), and they were most of the file and of its write
+(the occupation study's files: 887 MB -> 543 MB, 77 -> 47 B a period). A
+replica re-simulated from its file (``granpipe simulate --scene-of FILE::RUN``) has them
+again.
 """
 
 from __future__ import annotations
@@ -68,7 +72,6 @@ class Results:
 
     def __init__(self, runs_path: Path, summaries_path: Path | None, checkpoints: Path, timings: Timings):
         self.checkpoints, self.timings = checkpoints, timings
-        self.full = summaries_path is not None      # runs with every impact row, to be summarised
         start = time.perf_counter()
         self.previous = _previous(runs_path, summaries_path)
         self.kept = batchfile.load_checkpoints(checkpoints)
@@ -83,7 +86,7 @@ class Results:
         """The run ``name`` (reused by key, else made) with its summary (none where
         ``summarise`` is None); the run."""
         t = self.timings
-        run, summary = self._reused(run_key, summary_key)
+        run, summary = self._found(run_key, summary_key)
         made = run is None
         if made:
             start = time.perf_counter()
@@ -115,12 +118,6 @@ class Results:
         t.names.append(name)
         return run
 
-    def _reused(self, run_key: str, summary_key: str | None):
-        run, summary = self._found(run_key, summary_key)
-        if run is not None and self.full and batchfile.IMPACT_ROWS_ATTR in run.attrs:
-            return None, None      # a batch of runs alone kept no impact rows; a summary needs them
-        return run, summary
-
     def _found(self, run_key: str, summary_key: str | None):
         kept = self.kept.get(run_key)
         if kept is not None:
@@ -134,11 +131,11 @@ class Results:
         return None, None
 
     def write(self, runs_path: Path, summaries_path: Path | None, title: str) -> None:
-        """Both batch files (the runs' alone, their impacts as per-period records, where
-        ``summaries_path`` is None), atomically; then the checkpoints go."""
+        """Both batch files (the runs' alone where ``summaries_path`` is None; the runs'
+        impacts as per-period records), atomically; then the checkpoints go."""
         start = time.perf_counter()
-        impacts = "rows" if summaries_path is not None else "records"
-        write_netcdf(batchfile.pack(self.runs, self.index, f"granpipe runs: {title}", impacts=impacts), runs_path)
+        write_netcdf(batchfile.pack(self.runs, self.index, f"granpipe runs: {title}", impacts="records"),
+                     runs_path)
         if summaries_path is not None:
             write_netcdf(batchfile.pack(self.summaries, self.index, f"granpipe summaries: {title}"),
                          summaries_path)

@@ -27,8 +27,8 @@ run_meta              (run)           JSON: the run's global attributes (its
 :func:`unpack` gives back each run as the Dataset it was, values
 bit-for-bit. :func:`open_run` reads a run from a file by reference,
 ``path::name``, loading each batch file once (:func:`load_batch`).
-A batch packed with ``impacts="records"`` (a batch of runs that only
-studies reading their runs alone read, granpipe.batch) stores each run's
+A batch packed with ``impacts="records"`` (every runs file of the
+workflow: nothing it runs reads impact rows, granpipe.batch) stores each run's
 per-period impact records (impact_count as the smallest integer type that
 holds it, the largest impact's phase and force) and not its per-impact rows:
 those variables (dim ``impact``) are absent from its runs, which say so in
