@@ -542,22 +542,22 @@ def test_only_a_real_run_removes_temporary_files_and_only_those_of_gone_writers(
 
 
 _PAUSED_WRITER = """
-import sys, time
+import os, sys, time
 from pathlib import Path
-import numpy as np, xarray as xr
+import numpy as np
 from granpipe.datasets import write_netcdf
 from granpipe.variables import make_dataset
 
 ready, go, target = map(Path, sys.argv[1:])
-write = xr.Dataset.to_netcdf
+rename = os.replace
 
-def paused(ds, path, *args, **kwargs):  # the temporary file is complete: wait before the rename
-    write(ds, path, *args, **kwargs)
-    ready.write_text(str(path))
+def paused(temporary, path):  # the temporary file is complete: wait before the rename
+    ready.write_text(str(temporary))
     while not go.exists():
         time.sleep(0.05)
+    rename(temporary, path)
 
-xr.Dataset.to_netcdf = paused
+os.replace = paused  # granpipe.tempfiles.atomic's rename, however the file itself is written
 write_netcdf(make_dataset({}, {"grain": np.arange(3)}, {"title": "a write in progress"}), target)
 """
 
@@ -574,7 +574,8 @@ def test_concurrent_runs_and_a_write_in_progress_lose_nothing(ran, tmp_path):
     deadline = time.monotonic() + 60
     while not ready.exists() and writer.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert ready.exists(), writer.stderr.read() if writer.poll() is not None else "writer never got ready"
+    assert ready.exists(), (f"the writer ended (status {writer.returncode}) without pausing before its rename: "
+                            + writer.stderr.read() if writer.poll() is not None else "writer never got ready")
     temporary = Path(ready.read_text())
     runs = [subprocess.Popen([sys.executable, "-m", "snakemake", "--cores", "1", target_, "--forcerun", "simulate"],
                              cwd=ran.root, env=ran.env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
