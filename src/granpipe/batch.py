@@ -218,6 +218,7 @@ def replica_batch(runs: Mapping[str, Mapping], runs_path: str | Path, summaries_
     timings = Timings()
     results = Results(runs_path, summaries_path, Path(checkpoints), timings)
     seed, scale = int(replicas["seed"]), float(replicas["velocity_scale"])
+    summarised = summaries_path is not None
     points: dict[str, Scene] = {}    # a point's replicas share its scene: validated once
     for name, spec in runs.items():
         replica = int(spec["replica"])
@@ -229,11 +230,8 @@ def replica_batch(runs: Mapping[str, Mapping], runs_path: str | Path, summaries_
         key = recipe_key({"kind": "run", "scene": scene.to_dict(), "attrs": attrs, "code": sources["simulation"]})
         point = {"Gamma": _number(scene.drive.Gamma), "phi": _number(scene.tube.phi), "N": scene.grains.N,
                  "f": scene.drive.frequency_Hz, "replica": replica}
-        if summaries_path is None:
-            results.get(name, key, None, _simulator(scene, attrs), None, point)
-        else:
-            results.get(name, key, summary_key(key, analysis, sources["analysis"]), _simulator(scene, attrs),
-                        _summariser(analysis, scene), point)
+        results.get(name, key, summary_key(key, analysis, sources["analysis"]) if summarised else None,
+                    _simulator(scene, attrs), _summariser(analysis, scene) if summarised else None, point)
     results.write(runs_path, summaries_path, runs_path.stem)
     print(f"{timings.simulated} simulated, {timings.reused} reused; kernel {timings.kernel:.2f} s, "
           f"analysis {timings.analysis:.2f} s, I/O {timings.io:.2f} s", file=sys.stderr)
