@@ -9,7 +9,7 @@ the stack, and stops (faulthandler). A run that stops with a clear
 SimulationError (an overlap beyond the fault limit, no progress) is counted,
 not a failure of the scan.
 
-    python benchmarks/scan_scenes.py [--first 0] [--count 160] [--watchdog 90]
+    python benchmarks/scan_scenes.py [--first 0] [--count 160] [--watchdog 300]
 
 Measured 2026-12-24 (160 scenes, about 2 min): 156 ran; 4 stopped with a
 SimulationError, all at an overlap beyond the fault limit (Gamma 79-81 at
@@ -17,6 +17,17 @@ SimulationError, all at an overlap beyond the fault limit (Gamma 79-81 at
 hung. At 9833cb6, 151 ran and 9 stopped: also 5 touching starts under
 gravity without a ramp band that made no progress (fixed in kernels/locate.py
 since). At 8abecc5 the kernel hung on such scenes (tests/test_hard_cases.py).
+
+Measured 2026-12-25 (480 scenes, ``--count 480``): 473 ran; 7 stopped with a
+SimulationError, all at an overlap beyond the fault limit (Gamma 79-81 at 10
+Hz); none hung. Scene 252 (N = 20, phi 0.7, Gamma 39.6, 10 Hz, the hysteresis
+at eta_sep 0.5, gravity) is the slowest: 223 s and 37 million events for its 5
+periods, the hysteresis chattering (granpipe.scene.Contact; 7 s with the ramp),
+which a 90 s watchdog took for a hang: hence the default of 300 s. One scene of
+an earlier draw (N = 5, phi 0.7, Gamma 40, 25 Hz, the hysteresis at eta_sep
+0.5, gravity, 64 contact steps) stopped on the crawl bound at t = 1.8e-8 s
+until kernels/locate.py's fix of that day
+(tests/test_hard_cases.py::test_a_falling_chain_that_lands_on_itself_goes_on).
 """
 
 from __future__ import annotations
@@ -49,7 +60,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--first", type=int, default=0, help="first seed")
     parser.add_argument("--count", type=int, default=160, help="number of scenes")
-    parser.add_argument("--watchdog", type=float, default=90.0, help="seconds before a run counts as hung")
+    parser.add_argument("--watchdog", type=float, default=300.0, help="seconds before a run counts as hung")
     args = parser.parse_args()
     outcomes: Counter = Counter()
     for seed in range(args.first, args.first + args.count):

@@ -591,3 +591,24 @@ def test_a_chain_at_rest_under_gravity_settles(switch, eta_sep, gamma):
     check_invariants(scene, ds)
     if gamma == 0.0 and eta_sep < 1.0:
         assert np.abs(ds.final_v.values).max() < 1e-3
+
+
+@pytest.mark.parametrize("contact", [{"switch": "hysteresis"}, {"switch": "ramp", "switch_width_m_s": 0.0}])
+def test_a_falling_chain_that_lands_on_itself_goes_on(contact):
+    """The touching start under gravity with the sign switch or the hysteresis (found
+    by benchmarks/scan_scenes.py, the one scene of its draws that still stopped):
+    grain 0 rests on the left wall, the grains above it fall together, and contact 2
+    started at overlap 0 with a rate below 0 by rounding (-4e-23 m/s) while the
+    step's end had it pressed on. It switched to separation at once and ended at
+    once, 128,000 times 4e-20 s apart, and the run stopped with NO_PROGRESS at
+    t = 1.8e-8 s. Now such a contact switches at once only if it is inside or its
+    rate stays at or below the exit over the step (kernels/locate.py)."""
+    scene = traced(Scene.from_dict({"grains": {"N": 5}, "tube": {"phi": 0.7},
+                                    "drive": {"Gamma": 40.0, "frequency_Hz": 25.0},
+                                    "contact": {**contact, "eta_sep": 0.5}, "effects": {"gravity": True},
+                                    "integration": {"integrator": "event", "periods": 1, "contact_steps": 64}}), 1)
+    ds = simulate(scene, progress=False)
+    check_invariants(scene, ds)
+    # a period of this chain takes some 130,000 steps (5 periods: 646,407), not a cascade's millions
+    assert ds.attrs["kernel_steps"] < 400_000
+

@@ -321,8 +321,14 @@ class Contact(_Section):
 
     ``"hysteresis"`` (the earlier rule): a per-contact state; compression turns into separation
     when r first falls below zero, and back only once r exceeds
-    ``reload_speed_m_s``. Does not chatter, but its decisions depend on the
-    step: the touching start does not converge as dt shrinks.
+    ``reload_speed_m_s``. Its decisions depend on the step: the touching start
+    does not converge as dt shrinks. And where the neighbours press a contact
+    so that its rate stays near zero, it chatters between the two phases at
+    every crossing of 0 and ``reload_speed_m_s``, which the event integrator
+    locates one by one: N = 20, phi 0.7, Gamma 39.6, 10 Hz, eta_sep 0.5 under
+    gravity (benchmarks/scan_scenes.py's scene 252) makes 37 million events in
+    5 periods, grain 0 switching every 2e-9 s for a while, and takes 223 s;
+    with the ramp 20,507 events and 7 s.
     """
 
     section: ClassVar[str] = "contact"

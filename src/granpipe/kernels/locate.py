@@ -163,10 +163,12 @@ def contact_event(phase, d0, r0, d1, r1, h, dissipation, stepping):
             kind = EV_START
     elif phase == PHASE_COMPRESSION:
         # at the exit rate already: switch now, but not a contact that has just
-        # started at rest (overlap 0, rate 0 without a band) and is pressed on
-        # (the rate rises): switching it at once ended and restarted it at once,
-        # over and over (tests/test_hard_cases.py::test_a_chain_at_rest_under_gravity_settles)
-        at_exit = r0 < comp_exit or (r0 == comp_exit and (d0 > 0.0 or r1 <= comp_exit))
+        # started at rest (overlap 0, rate 0 without a band, or below it by
+        # rounding) and is pressed on (the rate rises past the exit): switching
+        # it at once ended and restarted it at once, over and over
+        # (tests/test_hard_cases.py::test_a_chain_at_rest_under_gravity_settles,
+        # ::test_a_falling_chain_that_lands_on_itself_goes_on)
+        at_exit = r0 <= comp_exit and (d0 > 0.0 or r1 <= comp_exit)
         th = rate_crossing(at_exit, comp_exit, False, r1, b1, b2, b3, h)
         kind = EV_SWITCH
         target = PHASE_BAND if band else PHASE_SEPARATION
