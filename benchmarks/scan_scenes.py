@@ -9,7 +9,16 @@ the stack, and stops (faulthandler). A run that stops with a clear
 SimulationError (an overlap beyond the fault limit, no progress) is counted,
 not a failure of the scan.
 
-    python benchmarks/scan_scenes.py [--first 0] [--count 160] [--watchdog 300]
+    python benchmarks/scan_scenes.py [--first 0] [--count 160] [--watchdog 300] [--watched]
+
+With ``--watched`` each scene that ran runs again with episodes and a
+trajectory (periods 1-4, 10,000 samples a period), and every variable the
+unwatched run has must be the same bit for bit (the trajectory's own schedule,
+final_next_sample_time and final_trajectory_window, aside): what a scene
+records never changes its dynamics. Measured 2026-12-25 (``--count 240
+--watched`` and ``--first 1000 --count 240 --watched``): 471 scenes compared,
+none differed; the same comparison against a run at Gamma 20.001 instead of
+20 names every per-period variable.
 
 Measured 2026-12-24 (160 scenes, about 2 min): 156 ran; 4 stopped with a
 SimulationError, all at an overlap beyond the fault limit (Gamma 79-81 at
@@ -56,11 +65,28 @@ def random_scene(seed: int) -> dict:
             "integration": {"periods": 5, "contact_steps": int(rng.choice([16, 32, 64]))}}
 
 
+SCHEDULE = ("final_next_sample_time", "final_trajectory_window")
+"""What a trajectory changes of a run: its own schedule, not the dynamics."""
+
+
+def watched_differences(scene: Scene, unwatched) -> list[str]:
+    """The variables of ``unwatched`` (a run of the scene with episodes) that the same
+    scene with a trajectory does not reproduce bit for bit."""
+    interval_s = 1e-4 / scene.drive.frequency_Hz
+    watched = simulate(scene.replace(observables={"episodes": True, "trajectory_windows": [[1, 4]],
+                                                  "trajectory_interval_s": interval_s}), progress=False)
+    return [name for name in unwatched.data_vars
+            if name not in SCHEDULE and not np.array_equal(unwatched[name].values, watched[name].values,
+                                                           equal_nan=unwatched[name].dtype.kind == "f")]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--first", type=int, default=0, help="first seed")
     parser.add_argument("--count", type=int, default=160, help="number of scenes")
     parser.add_argument("--watchdog", type=float, default=300.0, help="seconds before a run counts as hung")
+    parser.add_argument("--watched", action="store_true",
+                        help="also compare each run with the same run watched (a trajectory)")
     args = parser.parse_args()
     outcomes: Counter = Counter()
     for seed in range(args.first, args.first + args.count):
@@ -68,15 +94,24 @@ def main() -> None:
         faulthandler.dump_traceback_later(args.watchdog, exit=True)
         print(f"scene {seed}: {json.dumps(spec)}", flush=True)
         start = time.perf_counter()
+        scene = Scene.from_dict(spec)
+        if args.watched:
+            scene = scene.replace(observables={"episodes": True})
         try:
-            ds = simulate(Scene.from_dict(spec), progress=False)
+            ds = simulate(scene, progress=False)
             outcomes["ran"] += 1
             print(f"  ran, {time.perf_counter() - start:.2f} s, {ds.attrs['kernel_steps']} steps", flush=True)
+            if args.watched:
+                differ = watched_differences(scene, ds)
+                outcomes["differ"] += bool(differ)
+                print(f"  watched: {', '.join(differ) + ' differ' if differ else 'the same'}", flush=True)
         except SimulationError as err:
             outcomes["stopped"] += 1
             print(f"  stopped, {time.perf_counter() - start:.2f} s: {err}", flush=True)
         faulthandler.cancel_dump_traceback_later()
-    print(f"{args.count} scenes: {outcomes['ran']} ran, {outcomes['stopped']} stopped with an error, none hung")
+    watched = f", {outcomes['differ']} changed by watching" if args.watched else ""
+    print(f"{args.count} scenes: {outcomes['ran']} ran, {outcomes['stopped']} stopped with an error, none hung"
+          + watched)
 
 
 if __name__ == "__main__":
