@@ -95,3 +95,69 @@ def test_an_error_caused_by_a_swallowed_signal_reports_the_signal(run_file, tmp_
     assert not out.exists() or list(out.iterdir()) == []
     err = capsys.readouterr().err
     assert "interrupted by SIGINT" in err and "Traceback" not in err
+
+
+def test_a_signal_inside_a_deferred_block_acts_at_its_end():
+    """interrupts.deferred: the block runs to its end, the caller's handlers come back,
+    and the signal then does what they say (here: Interrupted)."""
+    finished = False
+    with interrupts.handled():
+        ours = signal.getsignal(signal.SIGTERM)
+        with pytest.raises(interrupts.Interrupted) as raised:
+            with interrupts.deferred():
+                signal.raise_signal(signal.SIGTERM)
+                finished = True
+        assert signal.getsignal(signal.SIGTERM) is ours
+    assert finished
+    assert raised.value.exit_status == 128 + signal.SIGTERM
+
+
+LOCK_HELD_AT_THE_SIGNAL = """
+import signal, sys
+import numpy as np
+import xarray as xr
+from xarray.backends import locks
+from granpipe import interrupts
+from granpipe.datasets import write_netcdf
+
+original_acquire = locks.CombinedLock.acquire
+original_dump = xr.Dataset.dump_to_store
+writing = []
+sent = []
+
+def acquire_then_signal(self, *args, **kwargs):
+    got = original_acquire(self, *args, **kwargs)
+    if writing and not sent:
+        sent.append(True)
+        signal.raise_signal(signal.SIGTERM)   # the handler's exception would leave the lock held
+    return got
+
+def dump_to_store(self, *args, **kwargs):   # the data's write, after the file's creation
+    writing.append(True)
+    return original_dump(self, *args, **kwargs)
+
+locks.CombinedLock.acquire = acquire_then_signal
+xr.Dataset.dump_to_store = dump_to_store
+ds = xr.Dataset({"energy": ("period", np.arange(10.0))}, attrs={"granpipe_version": "test"})
+with interrupts.handled():
+    try:
+        write_netcdf(ds, sys.argv[1])
+    except interrupts.Interrupted as exc:
+        sys.exit(exc.exit_status)
+sys.exit(0 if sent else 3)
+"""
+
+
+def test_a_signal_while_netcdf_holds_its_lock_leaves_no_file_and_no_hang(tmp_path):
+    """A SIGTERM that lands while xarray holds (half of) its netCDF lock: the
+    exception left the lock held and write_netcdf's close waited for it for ever,
+    23 of 30 times when the signal came as the temporary file appeared (CI on
+    9808d95, tests/test_nothing_lost.py::test_killed_while_writing_leaves_nothing).
+    Now the write finishes, the signal acts after it, and the temporary file goes."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", LOCK_HELD_AT_THE_SIGNAL, str(tmp_path / "run.nc")],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 128 + signal.SIGTERM, done.stderr[-2000:]
+    assert list(tmp_path.iterdir()) == []

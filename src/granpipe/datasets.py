@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from granpipe import __version__
+from granpipe import __version__, interrupts
 from granpipe.tempfiles import atomic
 
 
@@ -129,11 +129,12 @@ def write_netcdf(ds: xr.Dataset, path: str | Path) -> Path:
                  **(TEXT if _is_text(var) else {})}
                 for name, var in ds.variables.items() if var.ndim}
     with atomic(path, errors=(OSError, RuntimeError)) as tmp:   # netCDF: "HDF error" for a full disk
-        store = _DefineThenWrite.open(str(tmp), mode="w", format="NETCDF4")
-        try:
-            ds.dump_to_store(store, encoding=encoding)
-        finally:
-            store.close()
+        with interrupts.deferred():   # a signal inside xarray's locks would leave one held
+            store = _DefineThenWrite.open(str(tmp), mode="w", format="NETCDF4")
+            try:
+                ds.dump_to_store(store, encoding=encoding)
+            finally:
+                store.close()
     return path
 
 
@@ -190,7 +191,7 @@ def open_dataset(path: str | Path) -> xr.Dataset:
     if name is not None:
         return batchfile.open_run(path, name)
     try:
-        with xr.open_dataset(path, engine="netcdf4") as ds:
+        with interrupts.deferred(), xr.open_dataset(path, engine="netcdf4") as ds:
             ds = ds.load()
     except FileNotFoundError:
         raise

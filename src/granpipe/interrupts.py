@@ -7,7 +7,8 @@ exception raised inside a weakref callback or a ``__del__`` ("Exception
 ignored in ..."): matplotlib's transform callbacks swallowed a Ctrl-C that
 way and the render went on (tests/test_animation.py). So the handler also
 records the signal, and the long loops call :func:`check` once per frame or
-kernel call to raise it again.
+kernel call to raise it again. Where an exception must not land at all (inside
+netCDF's locks), :func:`deferred` holds the signal until its block ends.
 """
 
 from __future__ import annotations
@@ -50,6 +51,34 @@ def check() -> None:
     """Raise the received signal again, in case it was swallowed where it landed."""
     if _pending is not None:
         raise Interrupted(_pending)
+
+
+@contextmanager
+def deferred() -> Iterator[None]:
+    """SIGINT and SIGTERM wait until the block ends, then act as they would have.
+
+    For the netCDF writes and reads (granpipe.datasets): an exception raised
+    inside xarray or netCDF4, where a lock is held or half taken, left the lock
+    held, and the close in the caller's ``finally`` then waited for it for ever
+    (a SIGTERM as the temporary file appeared, CI on 9808d95:
+    tests/test_nothing_lost.py::test_killed_while_writing_leaves_nothing). A
+    signal received here is recorded, the caller's handlers come back at the
+    block's end, and the signal is raised again there: the caller's
+    :func:`granpipe.tempfiles.atomic` then removes the temporary file. Outside
+    the main thread, where no handler can be set, the block runs as it is."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    received: list[int] = []
+    previous = {sig: signal.signal(sig, lambda signum, frame: received.append(signum)) for sig in SIGNALS}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            # (None: a handler not set from Python, which Python cannot set back)
+            signal.signal(sig, signal.SIG_DFL if handler is None else handler)
+        if received:
+            signal.raise_signal(received[0])
 
 
 @contextmanager
