@@ -73,8 +73,8 @@ def watched_differences(scene: Scene, unwatched) -> list[str]:
     """The variables of ``unwatched`` (a run of the scene with episodes) that the same
     scene with a trajectory does not reproduce bit for bit."""
     interval_s = 1e-4 / scene.drive.frequency_Hz
-    watched = simulate(scene.replace(observables={"episodes": True, "trajectory_windows": [[1, 4]],
-                                                  "trajectory_interval_s": interval_s}), progress=False)
+    watched = simulate(scene.replace(observables={"trajectory_windows": [[1, 4]], "trajectory_interval_s": interval_s}),
+                       progress=False)
     return [name for name in unwatched.data_vars
             if name not in SCHEDULE and not np.array_equal(unwatched[name].values, watched[name].values,
                                                            equal_nan=unwatched[name].dtype.kind == "f")]

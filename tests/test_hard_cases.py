@@ -611,4 +611,3 @@ def test_a_falling_chain_that_lands_on_itself_goes_on(contact):
     check_invariants(scene, ds)
     # a period of this chain takes some 130,000 steps (5 periods: 646,407), not a cascade's millions
     assert ds.attrs["kernel_steps"] < 400_000
-

@@ -54,6 +54,21 @@ def check() -> None:
 
 
 @contextmanager
+def _handling(handler) -> Iterator[None]:
+    """``handler`` for SIGINT and SIGTERM inside the block, the caller's back after it.
+    Handlers can only be set from the main thread; elsewhere the caller's stay."""
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        previous = {sig: signal.signal(sig, handler) for sig in SIGNALS}
+    try:
+        yield
+    finally:
+        for sig, before in previous.items():
+            # (None: a handler not set from Python, which Python cannot set back)
+            signal.signal(sig, signal.SIG_DFL if before is None else before)
+
+
+@contextmanager
 def deferred() -> Iterator[None]:
     """SIGINT and SIGTERM wait until the block ends, then act as they would have.
 
@@ -66,34 +81,23 @@ def deferred() -> Iterator[None]:
     block's end, and the signal is raised again there: the caller's
     :func:`granpipe.tempfiles.atomic` then removes the temporary file. Outside
     the main thread, where no handler can be set, the block runs as it is."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
     received: list[int] = []
-    previous = {sig: signal.signal(sig, lambda signum, frame: received.append(signum)) for sig in SIGNALS}
     try:
-        yield
+        with _handling(lambda signum, frame: received.append(signum)):
+            yield
     finally:
-        for sig, handler in previous.items():
-            # (None: a handler not set from Python, which Python cannot set back)
-            signal.signal(sig, signal.SIG_DFL if handler is None else handler)
         if received:
             signal.raise_signal(received[0])
 
 
 @contextmanager
 def handled() -> Iterator[None]:
-    """SIGINT and SIGTERM raise :class:`Interrupted` inside the block.
-    Handlers can only be set from the main thread; elsewhere the caller's stay."""
+    """SIGINT and SIGTERM raise :class:`Interrupted` inside the block (in the main
+    thread; elsewhere the caller's handlers stay)."""
     global _pending
     _pending = None
-    previous = {}
-    if threading.current_thread() is threading.main_thread():
-        for sig in SIGNALS:
-            previous[sig] = signal.signal(sig, _record_and_raise)
     try:
-        yield
+        with _handling(_record_and_raise):
+            yield
     finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
         _pending = None
