@@ -7,13 +7,15 @@ signal exactly there, so the outcome does not depend on timing."""
 from __future__ import annotations
 
 import signal
+import subprocess
+import sys
 
 import pytest
 
 # each case raises the signal inside a finaliser on purpose: the warning is the swallowing
 pytestmark = pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
 
-from granpipe import animation, interrupts
+from granpipe import animation, cli, interrupts
 from granpipe.cli import main
 from granpipe.datasets import write_netcdf
 from granpipe.scene import Scene
@@ -161,3 +163,41 @@ def test_a_signal_while_netcdf_holds_its_lock_leaves_no_file_and_no_hang(tmp_pat
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 128 + signal.SIGTERM, done.stderr[-2000:]
     assert list(tmp_path.iterdir()) == []
+
+
+_LEAVE_NOW = """
+import atexit, sys
+from granpipe import interrupts
+
+class Finalised:
+    def __del__(self):
+        print("finalised", file=sys.stderr)
+
+kept = Finalised()   # finalised when Python clears __main__ at its exit
+atexit.register(print, "atexit ran", file=sys.stderr)
+sys.stdout.write("buffered")   # a pipe's stdout is block-buffered: lost unless flushed
+interrupts.leave_now(143)
+"""
+
+
+def test_leave_now_runs_atexit_and_flushes_but_skips_the_finalisation():
+    """What the interrupted command's exit keeps (its atexit functions, its last
+    words) and what it skips (the finalisation, 0.3-0.5 s of garbage collection)."""
+    proc = subprocess.run([sys.executable, "-c", _LEAVE_NOW], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 143
+    assert proc.stdout == "buffered"
+    assert "atexit ran" in proc.stderr
+    assert "finalised" not in proc.stderr
+
+
+def test_the_command_leaves_now_only_after_an_interrupt(monkeypatch):
+    """cli.run: an interrupt's status leaves through leave_now, any other through SystemExit."""
+    left = []
+    monkeypatch.setattr(interrupts, "leave_now", lambda status: left.append(status))
+    for status, leaves_now in [(0, False), (2, False), (128 + signal.SIGINT, True), (128 + signal.SIGTERM, True)]:
+        monkeypatch.setattr(cli, "main", lambda: status)
+        left.clear()
+        with pytest.raises(SystemExit) as exited:
+            cli.run()
+        assert exited.value.code == status
+        assert left == ([status] if leaves_now else [])

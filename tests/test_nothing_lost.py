@@ -11,6 +11,7 @@ here yet: see the issue-6 report.
 from __future__ import annotations
 
 import os
+import resource
 import signal
 import subprocess
 import sys
@@ -79,12 +80,31 @@ LONG_RUNS = {
 }
 
 
+def _cpu_s(pid: int) -> float:
+    """CPU seconds (user and system) the process has used so far."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _wait_with_cpu_s(proc: subprocess.Popen, timeout_s: float) -> tuple[int, float]:
+    """The exit status, and the CPU seconds the process used in all."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    code = proc.wait(timeout=timeout_s)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return code, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
 @pytest.mark.parametrize("integrator", list(LONG_RUNS))
 @pytest.mark.parametrize("sig", SIGNALS)
-def test_a_signal_at_a_random_moment_of_a_long_run_is_honoured_within_a_second(sig, integrator, tmp_path):
-    """Kernel calls last about simulate.CHUNK_S (0.2 s), and the handler runs
-    between them: exit within 1.5 s of the signal, sent at a random moment
-    (seed printed) after the kernel has been running for 3 s, with no output."""
+def test_a_signal_at_a_random_moment_of_a_long_run_is_honoured_at_once(sig, integrator, tmp_path):
+    """Kernel calls last about simulate.CHUNK_S (0.2 s) of the process's time, the
+    handler runs between them, and the exit skips Python's finalization
+    (interrupts.leave_now): the process uses under 0.6 CPU seconds after the
+    signal, sent at a random moment (seed printed) after the kernel has run for
+    3 s, and writes no output. Measured 0.03-0.25 s, quiet or with three busy
+    processes on two cores; 0.5-0.8 s with the finalization. CPU time, not wall
+    time: on a loaded machine (CI) the same exit took 1.6-3.6 s of wall time.
+    The wall-time bound only catches a hang."""
     seed = int.from_bytes(os.urandom(4), "little")
     delay_s = np.random.default_rng(seed).uniform(0.0, 1.0)
     print(f"seed {seed}: the signal {delay_s:.3f} s after the progress bar")
@@ -93,12 +113,11 @@ def test_a_signal_at_a_random_moment_of_a_long_run_is_honoured_within_a_second(s
     proc, err = _start([*LONG_RUNS[integrator], "--progress", "-o", str(out / "run.nc")], tmp_path)
     _wait_for(lambda: b"\r[" in b"".join(err), 120, proc, "the progress bar")
     time.sleep(delay_s)
-    sent = time.monotonic()
+    cpu_at_signal_s = _cpu_s(proc.pid)
     proc.send_signal(sig)
-    code = proc.wait(timeout=30)
-    waited_s = time.monotonic() - sent
+    code, cpu_s = _wait_with_cpu_s(proc, timeout_s=30)
     assert code == 128 + sig
-    assert waited_s < 1.5, f"exited {waited_s:.2f} s after the signal"
+    assert cpu_s - cpu_at_signal_s < 0.6, f"{cpu_s - cpu_at_signal_s:.2f} CPU s after the signal"
     assert list(out.iterdir()) == []
 
 

@@ -28,7 +28,7 @@ import re
 import signal
 import sys
 from pathlib import Path
-from typing import Sequence
+from typing import NoReturn, Sequence
 
 from granpipe import __version__, interrupts
 
@@ -686,6 +686,16 @@ def _run_command(args) -> int:
         return 1
 
 
+def run() -> NoReturn:
+    """The ``granpipe`` command (and ``python -m granpipe.cli``): :func:`main`'s
+    status as the exit status; after an interrupt, without Python's finalization
+    (:func:`granpipe.interrupts.leave_now`). :func:`main` itself only returns."""
+    status = main()
+    if status in interrupts.EXIT_STATUSES:
+        interrupts.leave_now(status)
+    sys.exit(status)
+
+
 def _report_interrupted(exc: interrupts.Interrupted) -> int:
     name = signal.Signals(exc.signum).name
     print(f"granpipe: interrupted by {name}; no output written", file=sys.stderr)
@@ -693,4 +703,4 @@ def _report_interrupted(exc: interrupts.Interrupted) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

@@ -9,16 +9,22 @@ way and the render went on (tests/test_animation.py). So the handler also
 records the signal, and the long loops call :func:`check` once per frame or
 kernel call to raise it again. Where an exception must not land at all (inside
 netCDF's locks), :func:`deferred` holds the signal until its block ends.
+Once the exception has unwound to the command's top, :func:`leave_now` exits.
 """
 
 from __future__ import annotations
 
+import atexit
+import os
 import signal
+import sys
 import threading
 from contextlib import contextmanager
-from typing import Iterator
+from typing import Iterator, NoReturn
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
+EXIT_STATUSES = frozenset(128 + sig for sig in SIGNALS)
+"""A process's exit status after one of SIGNALS (:attr:`Interrupted.exit_status`)."""
 
 _pending: int | None = None
 
@@ -101,3 +107,19 @@ def handled() -> Iterator[None]:
             yield
     finally:
         _pending = None
+
+
+def leave_now(status: int) -> NoReturn:
+    """Exit with ``status`` at once, once an interrupt has unwound: the atexit
+    functions run and the standard streams are flushed, but Python's
+    finalization does not. Its garbage collection of numba's and xarray's
+    objects took 0.3-0.5 s of CPU, more than the kernel call that the signal
+    waited for (tests/test_nothing_lost.py). Only for a process's last step:
+    every ``finally`` has run, and nothing is being written."""
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):   # a closed pipe or stream: nothing left to say
+            pass
+    os._exit(status)
