@@ -22,7 +22,7 @@ none differed; the same comparison against a run at Gamma 20.001 instead of
 
 Measured 2026-12-24 (160 scenes, about 2 min): 156 ran; 4 stopped with a
 SimulationError, all at an overlap beyond the fault limit (Gamma 79-81 at
-10 Hz: a user's step or fault limit to change, as the message says); none
+10 Hz: the fault limit to change, as the message says); none
 hung. At 9833cb6, 151 ran and 9 stopped: also 5 touching starts under
 gravity without a ramp band that made no progress (fixed in kernels/locate.py
 since). At 8abecc5 the kernel hung on such scenes (tests/test_hard_cases.py).
@@ -37,6 +37,15 @@ an earlier draw (N = 5, phi 0.7, Gamma 40, 25 Hz, the hysteresis at eta_sep
 0.5, gravity, 64 contact steps) stopped on the crawl bound at t = 1.8e-8 s
 until kernels/locate.py's fix of that day
 (tests/test_hard_cases.py::test_a_falling_chain_that_lands_on_itself_goes_on).
+
+Measured 2026-12-25 (``--first 2000 --count 480 --watched``): 471 ran, none
+changed by watching; 9 stopped at an overlap beyond the fault limit (Gamma
+39.6-80.8, mostly elastic grains in long tubes at 10-25 Hz); none hung. The
+overlaps are the collisions' own: seed 2187 peaks at 5.039% of d at 16 and 64
+contact steps and with Verlet at 1e-8 s, its grains meeting at 28.6 m/s, so
+the fault's message now says so and no longer sends the user to the step
+(tests/test_hard_cases.py). Seed 2388, the same chattering scene as 252, took
+222 s, and its watched run as long: each run has a watchdog of its own.
 """
 
 from __future__ import annotations
@@ -101,7 +110,8 @@ def main() -> None:
             ds = simulate(scene, progress=False)
             outcomes["ran"] += 1
             print(f"  ran, {time.perf_counter() - start:.2f} s, {ds.attrs['kernel_steps']} steps", flush=True)
-            if args.watched:
+            if args.watched:   # a watchdog of its own: a chattering scene takes minutes twice
+                faulthandler.dump_traceback_later(args.watchdog, exit=True)
                 differ = watched_differences(scene, ds)
                 outcomes["differ"] += bool(differ)
                 print(f"  watched: {', '.join(differ) + ' differ' if differ else 'the same'}", flush=True)

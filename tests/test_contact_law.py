@@ -56,6 +56,9 @@ def test_collision_scales_match_physics(partner, k, mu, speed):
     assert law.collision_duration(k, mu, speed, 0.9) == pytest.approx(
         physics.contact_duration_s(k, mu, speed, 0.9), rel=1e-14)
     assert law.elastic_duration(k, mu, 0.0) == math.inf
+    # the speed whose collision peaks at that overlap: the inverse, not another law
+    assert physics.impact_speed_for_overlap_m_s(k, mu, physics.peak_overlap_m(k, mu, speed)) == pytest.approx(
+        speed, rel=1e-14)
 
 
 def test_stiffness_per_contact():

@@ -29,6 +29,7 @@ a few per cent of that scale or more, and fails.
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -611,3 +612,42 @@ def test_a_falling_chain_that_lands_on_itself_goes_on(contact):
     check_invariants(scene, ds)
     # a period of this chain takes some 130,000 steps (5 periods: 646,407), not a cascade's millions
     assert ds.attrs["kernel_steps"] < 400_000
+
+
+# Found by benchmarks/scan_scenes.py (seeds 2187 and 2412): elastic grains that
+# the walls' 6 and 2.5 m/s accelerate past 20 m/s in a long tube. The overlap is
+# the collision's own (16 and 64 contact steps and Verlet at 1e-8 s peaked
+# at 5.039% of d), so the message must not send the user to the step.
+DEEP_OVERLAPS = {
+    "pair": ({"grains": {"N": 3}, "tube": {"phi": 0.05}, "drive": {"Gamma": 40.0, "frequency_Hz": 10.0},
+              "contact": {"switch": "hysteresis", "eta_sep": 1.0}, "integration": {"periods": 1, "contact_steps": 16}},
+             "overlap of grains 1 and 2"),
+    "wall": ({"grains": {"N": 3}, "tube": {"phi": 0.05}, "drive": {"Gamma": 40.0, "frequency_Hz": 25.0},
+              "contact": {"eta_sep": 1.0}, "integration": {"periods": 4}},
+             "grain 0 entered the left wall"),
+}
+
+
+@pytest.mark.parametrize("case", list(DEEP_OVERLAPS))
+def test_an_overlap_past_the_limit_names_the_limit_and_the_collision_s_speed(case):
+    """The message gives the speed of a free collision that goes as deep (grain-grain
+    or grain-wall stiffness and reduced mass): the same run with a higher limit
+    shows that collision, and its entry speed is that speed, a little more (its
+    peak lies past the limit's crossing). A grain pair's reduced mass taken for a
+    grain's, or the other contact's stiffness, would be off by 2^(1/2) or 2^(1/4)."""
+    spec, names = DEEP_OVERLAPS[case]
+    scene = Scene.from_dict(spec)
+    with pytest.raises(granpipe.simulate.SimulationError) as stopped:
+        simulate(scene, progress=False)
+    message = str(stopped.value)
+    assert names in message and "integration.max_overlap_fraction = 0.05" in message
+    assert "not an integration error" in message and "step" not in message
+    at_s = float(re.search(r"stopped at t = (\S+) s", message).group(1))
+    speed = float(re.search(r"goes that deep at (\S+) m/s", message).group(1))
+    allowed = simulate(scene.replace(integration={"max_overlap_fraction": 0.3}), progress=False)
+    contact = 0 if case == "wall" else 2
+    hit = ((allowed.episode_contact.values == contact) & (allowed.episode_start.values < at_s)
+           & (allowed.episode_end.values > at_s))
+    assert hit.sum() == 1
+    entry = abs(float(allowed.episode_entry_speed.values[hit][0]))
+    assert 0.95 * entry < speed <= entry

@@ -60,6 +60,12 @@ def peak_overlap_m(stiffness: float, reduced_mass_kg: float, speed_m_s: float) -
     return (5.0 * reduced_mass_kg * speed_m_s**2 / (4.0 * stiffness)) ** 0.4
 
 
+def impact_speed_for_overlap_m_s(stiffness: float, reduced_mass_kg: float, overlap_m: float) -> float:
+    """The speed of the Hertz collision whose peak overlap is overlap_m, peak_overlap_m's
+    inverse: v = (4 k delta^(5/2) / (5 mu))^(1/2)."""
+    return math.sqrt(4.0 * stiffness * overlap_m**2.5 / (5.0 * reduced_mass_kg))
+
+
 def elastic_duration_s(stiffness: float, reduced_mass_kg: float, speed_m_s: float) -> float:
     """tau_el = 2.9432 (4 k / (5 mu))^(-2/5) v^(-1/5) = 2.9432 delta_max / v."""
     return HERTZ_DURATION_COEFF * peak_overlap_m(stiffness, reduced_mass_kg, speed_m_s) / speed_m_s

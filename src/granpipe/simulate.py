@@ -235,10 +235,8 @@ _FAULTS = {
     L.EPISODES_FULL: "the episode buffer is full ({value:.0f} episodes); raise observables.episodes_per_period",
     L.IMPACTS_FULL: "the impact buffer is full ({value:.0f} impacts); raise observables.impacts_per_period",
     L.TRAJECTORY_FULL: "the trajectory buffer is full ({value:.0f} samples); raise observables.trajectory_capacity",
-    L.OVERLAP_TOO_LARGE: "the overlap of grains {i0} and {i1} reached {value:.4g} m, beyond "
-                         "integration.max_overlap_fraction of d; reduce the step or check the scene",
-    L.OUTSIDE_TUBE: "grain {g} entered the {side} wall by {value:.4g} m, beyond integration.max_overlap_fraction "
-                    "of d; reduce the step or check the scene",
+    L.OVERLAP_TOO_LARGE: "the overlap of grains {i0} and {i1} reached {value:.4g} m",
+    L.OUTSIDE_TUBE: "grain {g} entered the {side} wall by {value:.4g} m",
     L.ORDER_VIOLATED: "grains {i0} and {i1} passed through each other (overlap {value:.4g} m > d)",
     L.NOT_FINITE: "grain {g} has a non-finite position or velocity ({value})",
     L.NO_PROGRESS: "the event integrator made no progress in simulated time in period {index}: {value:.0f} "
@@ -254,9 +252,30 @@ def fault_message(run: KernelRun, status: int) -> str:
     grain = index if status == L.NOT_FINITE else (0 if index == 0 else n - 1)
     what = _FAULTS[status].format(value=rec.fault[L.FT_VALUE], index=index, i0=index - 1, i1=index, g=grain,
                                   side="left" if index == 0 else "right")
+    if status in (L.OVERLAP_TOO_LARGE, L.OUTSIDE_TUBE):
+        what += _deep_overlap_advice(run, status)
     d = run.derived
     return (f"simulation of N = {n}, phi = {d.phi:g}, Gamma = {d.Gamma:g}, f = {d.frequency_Hz:g} Hz stopped "
             f"at t = {rec.fault[L.FT_TIME]:.9g} s: {what}")
+
+
+def _deep_overlap_advice(run: KernelRun, status: int) -> str:
+    """What an overlap beyond the limit says, and what to change. Both integrators
+    resolve a collision (the event integrator by its contact steps, Verlet by
+    physics.check_resolvable): the overlap is the collision's own, not an
+    integration error (a scene of benchmarks/scan_scenes.py peaked at 5.039% of d
+    at 16 and 64 contact steps and with Verlet at 1e-8 s). The speed at which a
+    free collision presses as deep says how hard the chain was driven."""
+    d = run.derived
+    diameter = 2.0 * d.radius_m
+    overlap = run.recordings.fault[L.FT_VALUE]
+    stiffness, reduced_mass = (d.k_wall, d.mass_kg) if status == L.OUTSIDE_TUBE else (d.k_grain, d.mass_kg / 2.0)
+    speed = physics.impact_speed_for_overlap_m_s(stiffness, reduced_mass, overlap)
+    return (f" ({overlap / diameter:.3g} d), beyond integration.max_overlap_fraction = "
+            f"{run.params[L.P_OVERLAP_LIMIT] / diameter:.3g}: a free collision goes that deep at {speed:.3g} m/s "
+            f"(this drive's impacts were expected below {d.fastest_impact_m_s:.3g} m/s). The overlap is the "
+            "collision's own, not an integration error: raise integration.max_overlap_fraction (below 0.5) to "
+            "accept it, or drive the chain less hard")
 
 
 def run_kernel(scene: Scene, progress: bool | None = None,
