@@ -167,17 +167,22 @@ def test_a_run_without_trajectory_says_how_to_record_one(tmp_path):
     (["--window", "28"], "window = '28'"),
     (["--window", "10:20"], "--trajectory 10:20"),
     (["--size", "big"], "size = 'big'"),
+    (["--size", "1e400x160"], "size = (inf, 160)"),
+    (["-o", "folder.gif"], "is a folder or not a file"),
     (["-o", "chain.avi"], "unknown extension"),
     (["-o", "run.nc/chain.mp4"], "cannot write"),
 ])
 def test_cli_refuses_bad_options_with_status_2(run_file, tmp_path, monkeypatch, capsys, args, named):
     monkeypatch.chdir(run_file.parent)
+    if "folder.gif" in args:
+        (tmp_path / "folder.gif").mkdir()
+        args = ["-o", str(tmp_path / "folder.gif")]
     out = ["-o", str(tmp_path / "chain.mp4")] if "-o" not in args else []
     assert main(["animate", str(run_file), *out, *args]) == 2
     err = capsys.readouterr().err
     assert named in err and "Traceback" not in err
     assert sorted(p.name for p in run_file.parent.iterdir()) == ["run.nc"]
-    assert list(tmp_path.iterdir()) == []
+    assert [p.name for p in tmp_path.iterdir()] == (["folder.gif"] if "folder.gif" in str(args) else [])
 
 
 def test_cli_writes_the_animation(run_file, tmp_path, capsys):

@@ -568,6 +568,7 @@ SCENE_FILES = {
     "recursive alias": ("grains: &a [*a]\n", "]]: must be a mapping"),
     "a date": ("grains: {N: 2024-01-01}\n", "grains.N = datetime.date(2024, 1, 1)"),
     "duplicate section as list": ("grains: {N: 5}\ngrains: [5]\n", "grains = [5]: must be a mapping"),
+    "an integer of 5000 digits": ("grains: {N: " + "9" * 5000 + "}\n", "not valid YAML"),
 }
 
 
@@ -610,6 +611,8 @@ def test_cli_rejects_unreadable_scene_paths(scene_arg, expected, tmp_path, capsy
     ("{tmp}/sub/", "is a folder"),
     ("{tmp}/file.txt/run.nc", "is a file"),
     ("/proc/granpipe-test/run.nc", "cannot be written"),
+    ("/dev/null", "is not a file"),   # as root, the rename would have replaced the device
+    ("{tmp}/\udcff\udcfe.nc", "not a UTF-8 name"),   # a name's undecodable bytes, as Python reads them
 ])
 def test_cli_rejects_unwritable_output_before_running(output, expected, tmp_path, capsys):
     (tmp_path / "file.txt").write_text("x")
@@ -672,6 +675,11 @@ COLLIDE = {
                                "only a wall collision"),
     "eta_sep out of range": (("--eta-sep", "2"), "contact.eta_sep = 2", "[0.001, 1]"),
     "contact steps 8.5": (("--contact-steps", "8.5"), "integration.contact_steps = 8.5", "[8, 1000000]"),
+    # the closed-form peak overlap, before the run: 23.82 m/s reaches 0.05 d at a wall
+    "speed past the overlap limit": (("--speed", "25"), "speed = 25", "<= 23.82 m/s"),
+    "grain speed past the overlap limit": (("--partner", "grain", "--speed", "50"), "speed = 50", "<= 28.32 m/s"),
+    "a step no signal can stop": (("--integrator", "verlet", "--dt", "1e-15"), "integration.dt_s = 1e-15",
+                                  "must be >= 8.97e-14 s"),
 }
 
 
@@ -680,6 +688,23 @@ def test_cli_collide_rejects(case, capsys):
     flags, name, allowed = COLLIDE[case]
     code, err = _run_cli(["collide", *flags], capsys)
     assert code == 2 and err.startswith("granpipe: error: ") and name in err and allowed in err, err
+
+
+def test_cli_collide_past_the_default_overlap_limit_with_a_higher_one(capsys):
+    assert cli.main(["collide", "--speed", "25", "--max-overlap-fraction", "0.1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["peak_overlap_m"]["relative_error"] < 1e-5 and out["peak_overlap_m"]["measured"] > 0.05 * 5e-3
+
+
+def test_cli_refuses_a_period_of_more_steps_than_a_signal_can_wait_for(tmp_path, capsys):
+    """A period is the shortest kernel call; at dt = 1e-15 s it would take 2e13
+    steps, and SIGTERM went unanswered for 13 minutes."""
+    code, err = _run_cli(["simulate", "--integrator", "verlet", "--dt", "1e-15", "-o", str(tmp_path / "x.nc")],
+                         capsys)
+    assert code == 2 and "integration.dt_s = 1e-15: must be >= 2e-11 s" in err and "2e+13 steps" in err, err
+    code, err = _run_cli(["simulate", "--integrator", "verlet", "--dt", "2e-11", *NO_RUN,
+                          "-o", str(tmp_path / "x.nc")], capsys)
+    assert code == 2 and "scene needs about" in err, err   # at the bound: on to the memory check
 
 
 def test_cli_collide_default_eta_sep_is_the_scenes(capsys):

@@ -185,3 +185,29 @@ def test_a_replica_of_a_study_file_is_simulated_again_with_a_trajectory(tmp_path
         assert (again[name].values == original[name].values).all(), name
     assert main(["simulate", "--scene-of", str(tmp_path / "runs.nc"), "-o", str(tmp_path / "x.nc")]) == 2
     assert "name one as FILE::NAME" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("selection, message", [
+    (["--gamma", "abc"], "--gamma 'abc': must be a number"),
+    (["--replica", "nan"], "--replica nan: must be a number"),
+])
+def test_a_selection_that_is_not_a_number_is_refused_by_name(study, capsys, selection, message):
+    status, _, err = _summarize(capsys, study, *selection)
+    assert status == 2 and message in err and "Traceback" not in err, err
+
+
+def test_a_missing_file_is_refused_as_missing(tmp_path, capsys):
+    for command in (["summarize"], ["animate", "-o", str(tmp_path / "a.gif")]):
+        status = main([*command[:1], str(tmp_path / "missing.nc"), *command[1:]])
+        err = capsys.readouterr().err
+        assert status == 2 and "missing.nc': no such file" in err and "no output written" not in err, err
+
+
+def test_scene_of_a_file_without_a_scene_is_refused(tmp_path, capsys):
+    """An occupation or other granpipe file that holds no run's scene."""
+    import xarray as xr
+
+    other = write_netcdf(xr.Dataset({"x": ("a", [1.0])}, attrs={"granpipe_version": "0"}), tmp_path / "o.nc")
+    status = main(["simulate", "--scene-of", str(other), "-o", str(tmp_path / "x.nc")])
+    err = capsys.readouterr().err
+    assert status == 2 and "holds no scene" in err, err

@@ -106,9 +106,14 @@ HYSTERESIS = ["--n", "3", "--gamma", "8", "12", "16", "--dwell", "200", "300"]
     ("--gamma", "-3 8", "drive.Gamma = -3"),
     ("--sweeps", "0", "sweeps = 0"),
     ("--n", "0", "grains.N = 0"),
+    # a step of 1e7 periods records 68 GB of impacts: refused, not a MemoryError's traceback
+    ("--dwell", "10000000", "dwell = 10000000: a step of 10000000 periods (its integration.periods): "
+                            "scene needs about 69599.3 MB"),
+    ("--memory-limit-mb", "abc", "--memory-limit-mb = 'abc'"),
 ])
 def test_hysteresis_refuses_bad_input_by_name_before_any_run(option, value, named, capsys, monkeypatch):
     monkeypatch.setattr("granpipe.simulate.simulate", lambda *a, **k: pytest.fail("a run was started"))
+    monkeypatch.setenv("GRANPIPE_MEMORY_LIMIT_MB", "10000")   # whatever this machine has
     words = {"--n": ["3"], "--gamma": ["8", "12", "16"], "--dwell": ["200"], option: value.split()}
     assert cli.main(["hysteresis", *(w for key, values in words.items() for w in (key, *values))]) == 2
     err = capsys.readouterr().err

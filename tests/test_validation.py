@@ -14,7 +14,7 @@ import pytest
 
 from granpipe import physics
 from granpipe.collide import collide, collision_scene
-from granpipe.scene import Scene
+from granpipe.scene import Scene, SceneError
 from granpipe.simulate import SimulationError, simulate
 
 DT = 1.0e-8
@@ -136,9 +136,12 @@ def test_impacts_recorded_per_period(vibrated_run):
 
 
 def test_overlap_guard_stops_run_with_time_and_grains():
-    scene = collision_scene("grain", 2.0, integration={**REFERENCE, "max_overlap_fraction": 1e-3})
-    with pytest.raises(SimulationError, match=r"t = .* grains 0 and 1 .*max_overlap_fraction"):
+    # the limit set after collision_scene, which refuses a collision that passes it
+    scene = collision_scene("grain", 2.0, integration=REFERENCE).replace(integration={"max_overlap_fraction": 1e-3})
+    with pytest.raises(SimulationError, match=r"t = .* grains 0 and 1 .*max_overlap_fraction = 0.001"):
         simulate(scene)
+    with pytest.raises(SceneError, match=r"speed = 2.0: .* must be <= 0.213 m/s"):
+        collision_scene("grain", 2.0, integration={**REFERENCE, "max_overlap_fraction": 1e-3})
 
 
 def test_unrequested_recordings_are_absent():

@@ -174,7 +174,7 @@ def check_size(size) -> tuple[int, int]:
         width, height = (int(s) for s in size)
         ok = (all(low <= s <= high and s % 2 == 0 for s in (width, height))
               and tuple(size) == (width, height) and not isinstance(size, str))
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):   # OverflowError: an infinite size
         ok = False
     if not ok:
         raise AnimationError(f"size = {size!r}: must be WIDTH x HEIGHT pixels, each an even integer "
@@ -411,8 +411,11 @@ WRITERS: dict[str, Callable[[Path, Iterable[np.ndarray], float, tuple[int, int]]
 
 
 def check_output(path: Path, plan: FramePlan, size_px: tuple[int, int]) -> None:
-    """Refuse an output whose extension has no writer, and a GIF at a frame
-    rate or of a size that GIF or Pillow cannot hold."""
+    """Refuse an output that is a folder or not a file (the rename would replace
+    a device), whose extension has no writer, and a GIF at a frame rate or of
+    a size that GIF or Pillow cannot hold."""
+    if path.is_dir() or (path.exists() and not path.is_file()):
+        raise AnimationError(f"output = {str(path)!r}: is a folder or not a file; give a file's path")
     suffix = path.suffix.lower()
     if suffix not in WRITERS:
         raise AnimationError(f"output = {str(path)!r}: unknown extension {path.suffix!r}; "

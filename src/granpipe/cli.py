@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import re
 import signal
@@ -81,13 +82,22 @@ def _scalar(text: str) -> int | float | str:
 def _check_output(path_text: str) -> Path:
     """Refuse, before the run, an output path that cannot be written: a
     folder, a path under a file, a folder that cannot be made or written
-    (access(2) also says so for a read-only file system). The folder is
+    (access(2) also says so for a read-only file system), a name netCDF cannot
+    take (not UTF-8), or something other than a file, which the atomic rename
+    would replace (a device: /dev/full became a netCDF file). The folder is
     made, as the write would make it. No probe file: one would look like the
     write's temporary file, and an interrupt could leave it behind."""
     path = Path(path_text)
     try:
+        path_text.encode("utf-8")
+    except UnicodeEncodeError:
+        raise UsageError(f"-o {path_text!r}: not a UTF-8 name, which the file formats need") from None
+    try:
         if not path_text or path_text.endswith(os.sep) or path.is_dir():
-            raise UsageError(f"-o {path_text!r}: is a folder; give the path of a .nc file")
+            raise UsageError(f"-o {path_text!r}: is a folder; give the path of a file")
+        if path.exists() and not path.is_file():
+            raise UsageError(f"-o {path_text!r}: exists and is not a file (a device, a pipe or a socket), "
+                             "which the write would replace; give the path of a file")
         path.parent.mkdir(parents=True, exist_ok=True)
     except FileExistsError:
         raise UsageError(f"-o {path_text!r}: {path.parent} or a folder above it is a file") from None
@@ -116,7 +126,18 @@ def _load_scene(args: argparse.Namespace, parent=None):
             raise UsageError("--scene-of: give it alone, without --scene or --continue-from")
         from granpipe.analysis.summary import scene_of
 
-        return scene_of(_load_run(args.scene_of, "--scene-of")).replace(**_overrides(args))
+        from granpipe.scene import SceneError
+
+        run = _load_run(args.scene_of, "--scene-of")
+        if "scene" not in run.attrs:
+            raise UsageError(f"--scene-of {args.scene_of!r}: holds no scene (not a run file of granpipe simulate)")
+        try:
+            scene = scene_of(run)
+        except SceneError as err:
+            raise UsageError(f"--scene-of {args.scene_of!r}: its scene is refused: {err}") from None
+        except ValueError:   # not JSON
+            raise UsageError(f"--scene-of {args.scene_of!r}: its scene attribute is not a scene") from None
+        return scene.replace(**_overrides(args))
     if not args.scene:
         return (Scene() if parent is None else _continued_scene(parent)).replace(**_overrides(args))
     try:
@@ -183,7 +204,6 @@ def _collision_speeds(args: argparse.Namespace) -> tuple[float, float]:
     """--speed and --wall-speed in the ranges a collision scene can take: an
     approach speed up to the scene's largest grain speed, a wall speed that
     the slow drive of granpipe.collide reaches within the largest amplitude."""
-    import math
 
     from granpipe.collide import SLOW_DRIVE_HZ
     from granpipe.scene import SPEED_MAX_M_S, allowed, number
@@ -200,7 +220,8 @@ def _cmd_collide(args: argparse.Namespace) -> int:
 
     speed, wall_speed = _collision_speeds(args)
     integration = {k: v for k, v in {"integrator": args.integrator, "dt_s": args.dt,
-                                     "contact_steps": args.contact_steps}.items() if v is not None}
+                                     "contact_steps": args.contact_steps,
+                                     "max_overlap_fraction": args.max_overlap_fraction}.items() if v is not None}
     eta_sep = Contact.eta_sep if args.eta_sep is None else args.eta_sep
     report = collide(args.partner, speed, wall_speed, integration=integration, eta_sep=eta_sep)
     out = report.to_dict()
@@ -246,8 +267,14 @@ def _selected_run(args: argparse.Namespace):
 
     where = {name: value for name, value in (("Gamma", args.gamma), ("replica", args.replica))
              if value is not None}
+    for option, value in (("--gamma", args.gamma), ("--replica", args.replica)):
+        if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value)):
+            raise UsageError(f"{option} {value!r}: must be a number")
     path, name = batchfile.split_reference(args.run)
-    ds = open_dataset(path)
+    try:
+        ds = open_dataset(path)
+    except FileNotFoundError:
+        raise UsageError(f"{str(path)!r}: no such file") from None
     if batchfile.RUN_DIM not in ds.dims:
         if where or args.select or name:
             raise UsageError(f"--gamma, --replica and --run select a run of a study's batch file; "
@@ -463,7 +490,8 @@ def _cmd_hysteresis(args: argparse.Namespace) -> int:
     scene = _load_scene(args)
     output = None if args.output is None else _check_output(args.output)
     report = (lambda line: print(line, file=sys.stderr)) if args.progress else None
-    loops = hysteresis_of_dwells(scene, args.gammas, args.dwells, args.sweeps, args.seed, progress=report)
+    loops = hysteresis_of_dwells(scene, args.gammas, args.dwells, args.sweeps, args.seed, progress=report,
+                                 memory_limit_bytes=_memory_limit(args))
     if output is not None:
         write_netcdf(loops, output)
     rows = _hysteresis_rows(loops)
@@ -570,6 +598,8 @@ def build_parser() -> argparse.ArgumentParser:
     col.add_argument("--speed", type=_scalar, default=1.0, help="approach speed [m/s]")
     col.add_argument("--wall-speed", type=_scalar, default=0.0, help="wall speed towards the grain [m/s]")
     integration_options(col)
+    col.add_argument("--max-overlap-fraction", type=_scalar,
+                     help="overlap [of d] past which a run stops (scene default 0.05); a faster collision needs more")
     col.add_argument("--json", action="store_true", help="print JSON instead of a table")
     col.set_defaults(func=_cmd_collide)
 
@@ -638,6 +668,7 @@ def build_parser() -> argparse.ArgumentParser:
     integration_options(hys)
     hys.add_argument("--progress", action=argparse.BooleanOptionalAction, default=False,
                      help="a line on stderr per step")
+    hys.add_argument("--memory-limit-mb", type=_scalar, help="as for simulate, for a step of the longest dwell")
     hys.add_argument("--json", action="store_true", help="print JSON instead of a table")
     hys.add_argument("-o", "--output", help="also write the loops' Dataset (netCDF)")
     hys.set_defaults(func=_cmd_hysteresis, gamma=None, periods=None, transient=None, trajectory=None,

@@ -105,7 +105,22 @@ def collision_scene(partner: str, speed_m_s: float, wall_speed_m_s: float = 0.0,
     k, mu = (d_.k_wall, d_.mass_kg) if partner == "wall" else (d_.k_grain, d_.mass_kg / 2.0)
     duration = physics.contact_duration_s(k, mu, speed_m_s, eta_sep)
     integ = {"periods": 1, "duration_s": 1.5 * duration, **(integration or {})}
-    return scene.replace(integration=integ)
+    scene = scene.replace(integration=integ)
+    _check_peak_overlap(scene, k, mu, speed_m_s)
+    return scene
+
+
+def _check_peak_overlap(scene: Scene, stiffness: float, reduced_mass_kg: float, speed_m_s: float) -> None:
+    """Refuse, before the run, a collision whose closed-form peak overlap passes
+    integration.max_overlap_fraction: the run would stop at the limit."""
+    fraction = scene.integration.max_overlap_fraction
+    diameter = scene.grains.diameter_m
+    peak = physics.peak_overlap_m(stiffness, reduced_mass_kg, speed_m_s)
+    if peak > fraction * diameter:
+        fastest = physics.impact_speed_for_overlap_m_s(stiffness, reduced_mass_kg, fraction * diameter)
+        raise SceneError(f"speed = {speed_m_s!r}: a collision at {speed_m_s:g} m/s presses {peak / diameter:.3g} d "
+                         f"deep, beyond integration.max_overlap_fraction = {fraction:g}; at that limit the speed "
+                         f"must be <= {fastest:.4g} m/s (a higher limit, below 0.5, allows more)")
 
 
 def collide(partner: str = "wall", speed_m_s: float = 1.0, wall_speed_m_s: float = 0.0,

@@ -102,8 +102,7 @@ def sweep_levels(base: Scene, gammas: Sequence[float], dwell: int, start: Scene,
 
     levels, parent = [], None
     for gamma in gammas:
-        step = base.replace(drive={"Gamma": gamma},
-                            integration={"periods": int(dwell), "transient_periods": SETTLE_PERIODS})
+        step = _step_scene(base, gamma, dwell)
         if parent is None:
             step = step.replace(initial={"positions_m": start.initial.positions_m,
                                          "velocities_m_s": start.initial.velocities_m_s})
@@ -114,6 +113,11 @@ def sweep_levels(base: Scene, gammas: Sequence[float], dwell: int, start: Scene,
         if progress is not None:
             progress(f"dwell {dwell}, Gamma = {gamma:g}: n = {levels[-1]:g}")
     return levels
+
+
+def _step_scene(base: Scene, gamma: float, dwell: int) -> Scene:
+    """The scene of one continuation step: ``dwell`` periods at ``gamma``."""
+    return base.replace(drive={"Gamma": gamma}, integration={"periods": int(dwell), "transient_periods": SETTLE_PERIODS})
 
 
 def _branches(base: Scene, gammas: Sequence[float], dwell: int, start_at: Callable[[float], Scene],
@@ -136,14 +140,18 @@ def _branches(base: Scene, gammas: Sequence[float], dwell: int, start_at: Callab
 
 def hysteresis_of_dwells(scene: Scene, gammas: Sequence[float], dwells: Sequence[int], sweeps: int = 1,
                          seed: int = 20261216, velocity_scale: float = 1.0, min_state_periods: int | None = None,
-                         progress: Callable[[str], None] | None = None) -> xr.Dataset:
+                         progress: Callable[[str], None] | None = None,
+                         memory_limit_bytes: int | None = None) -> xr.Dataset:
     """Continuation sweeps up and down ``gammas`` (ascending) at each dwell of ``dwells``
     [periods a step], ``sweeps`` of them per dwell and direction (sweep k from replica k's
     start): ``branch_n_resonant`` (sweep_start, continuation_dwell, direction, Gamma, phi,
     N, f) and ``loop_width`` (sweep_start, continuation_dwell, phi, N, f, level),
-    ``loop_area`` (sweep_start, continuation_dwell, phi, N, f) [Gamma]."""
+    ``loop_area`` (sweep_start, continuation_dwell, phi, N, f) [Gamma]. A step of the
+    longest dwell beyond ``memory_limit_bytes`` (default: granpipe.resources's limit)
+    is refused before any run."""
     from granpipe.analysis.occupation import hysteresis_widths
     from granpipe.analysis.states import MIN_STATE_PERIODS
+    from granpipe.resources import ResourceError, check_memory
     from granpipe.scene import PERIODS_MAX
     from granpipe.starts import replica_scene
 
@@ -160,6 +168,11 @@ def hysteresis_of_dwells(scene: Scene, gammas: Sequence[float], dwells: Sequence
         raise SceneError("dwell: give at least one dwell [periods a step]")
     base = scene.replace(observables={"energy": True, "impacts": True, "episodes": False,
                                       "trajectory_windows": []})
+    try:
+        check_memory(_step_scene(base, gammas[-1], dwells[-1]), memory_limit_bytes)
+    except ResourceError as err:
+        raise ResourceError(f"dwell = {dwells[-1]}: a step of {dwells[-1]} periods (its integration.periods): "
+                            f"{err}") from None
 
     def replica_scene_of(k: int):
         return lambda gamma: replica_scene(base.replace(drive={"Gamma": gamma}), seed, k, velocity_scale)

@@ -205,16 +205,32 @@ def check_initial_positions(scene) -> None:
                 f"(needs x[{i + 1}] - x[{i}] >= d = {d:g} m)")
 
 
+MAX_STEPS_PER_PERIOD = 1.0e9
+"""The most fixed steps one period may take. A period is the shortest kernel
+call, and SIGINT and SIGTERM act between calls (granpipe.simulate.CHUNK_S):
+1e9 steps are 30-100 s of kernel time; a dt of 1e-15 s, 2e13 steps a period,
+could not be stopped but by SIGKILL."""
+
+
 def check_resolvable(scene, derived: Derived | None = None) -> None:
     """Refuse, before running, a fixed step that resolves the shortest expected
-    contact with fewer than ``integration.min_steps_per_contact`` steps
-    (``derived``: the scene's :func:`derive`, if at hand)."""
+    contact with fewer than ``integration.min_steps_per_contact`` steps, or
+    that makes a period (or the run, if shorter) longer than
+    :data:`MAX_STEPS_PER_PERIOD` steps (``derived``: the scene's
+    :func:`derive`, if at hand)."""
     from granpipe.scene import SceneError
 
     integ = scene.integration
     if integ.integrator != "verlet":
         return
     derived = derived if derived is not None else derive(scene)
+    first_call_s = derived.period_s if integ.duration_s is None else min(derived.period_s, integ.duration_s)
+    if first_call_s / integ.dt_s > MAX_STEPS_PER_PERIOD * (1.0 + 1e-9):
+        raise SceneError(
+            f"integration.dt_s = {integ.dt_s!r}: must be >= {first_call_s / MAX_STEPS_PER_PERIOD:.3g} s; "
+            f"the first {first_call_s:.3g} s (a period, or the run if shorter) would take "
+            f"{first_call_s / integ.dt_s:.3g} steps, more than {MAX_STEPS_PER_PERIOD:.0e}, and a run stops "
+            "for Ctrl-C or SIGTERM only between periods")
     steps = derived.shortest_contact_s / integ.dt_s
     if steps < integ.min_steps_per_contact:
         limit = derived.shortest_contact_s / integ.min_steps_per_contact

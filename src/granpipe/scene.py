@@ -539,7 +539,8 @@ class Scene:
             raise SceneError(f"scene file {path}: not UTF-8 text") from None
         try:
             data = yaml.safe_load(text)
-        except (yaml.YAMLError, RecursionError) as err:
+        except (yaml.YAMLError, RecursionError, ValueError) as err:
+            # ValueError: an integer of more digits than Python converts (4300)
             raise SceneError(f"scene file {path}: not valid YAML ({_REPR.repr(str(err))})") from None
         return cls.from_dict(data)
 
