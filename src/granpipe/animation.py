@@ -49,7 +49,7 @@ from granpipe.analysis.summary import scene_of
 from granpipe.counts import MAX_FRAMES, frame_count
 from granpipe.progress import Progress
 from granpipe.scene import Scene
-from granpipe.tempfiles import atomic
+from granpipe.tempfiles import atomic, replaceable
 
 SPEED_RANGE_PERIODS_PER_S = (1.0e-3, 1.0e3)
 """Allowed speeds: drive periods per second of video (default 1)."""
@@ -414,7 +414,7 @@ def check_output(path: Path, plan: FramePlan, size_px: tuple[int, int]) -> None:
     """Refuse an output that is a folder or not a file (the rename would replace
     a device), whose extension has no writer, and a GIF at a frame rate or of
     a size that GIF or Pillow cannot hold."""
-    if path.is_dir() or (path.exists() and not path.is_file()):
+    if not replaceable(path):
         raise AnimationError(f"output = {str(path)!r}: is a folder or not a file; give a file's path")
     suffix = path.suffix.lower()
     if suffix not in WRITERS:

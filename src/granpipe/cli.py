@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import NoReturn, Sequence
 
 from granpipe import __version__, interrupts
+from granpipe.tempfiles import replaceable
 
 
 class UsageError(ValueError):
@@ -95,7 +96,7 @@ def _check_output(path_text: str) -> Path:
     try:
         if not path_text or path_text.endswith(os.sep) or path.is_dir():
             raise UsageError(f"-o {path_text!r}: is a folder; give the path of a file")
-        if path.exists() and not path.is_file():
+        if not replaceable(path):
             raise UsageError(f"-o {path_text!r}: exists and is not a file (a device, a pipe or a socket), "
                              "which the write would replace; give the path of a file")
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -125,7 +126,6 @@ def _load_scene(args: argparse.Namespace, parent=None):
         if args.scene or parent is not None:
             raise UsageError("--scene-of: give it alone, without --scene or --continue-from")
         from granpipe.analysis.summary import scene_of
-
         from granpipe.scene import SceneError
 
         run = _load_run(args.scene_of, "--scene-of")
@@ -204,7 +204,6 @@ def _collision_speeds(args: argparse.Namespace) -> tuple[float, float]:
     """--speed and --wall-speed in the ranges a collision scene can take: an
     approach speed up to the scene's largest grain speed, a wall speed that
     the slow drive of granpipe.collide reaches within the largest amplitude."""
-
     from granpipe.collide import SLOW_DRIVE_HZ
     from granpipe.scene import SPEED_MAX_M_S, allowed, number
 
@@ -267,9 +266,9 @@ def _selected_run(args: argparse.Namespace):
 
     where = {name: value for name, value in (("Gamma", args.gamma), ("replica", args.replica))
              if value is not None}
-    for option, value in (("--gamma", args.gamma), ("--replica", args.replica)):
-        if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value)):
-            raise UsageError(f"{option} {value!r}: must be a number")
+    for name, value in where.items():
+        if not (isinstance(value, (int, float)) and math.isfinite(value)):
+            raise UsageError(f"--{name.lower()} {value!r}: must be a number")
     path, name = batchfile.split_reference(args.run)
     try:
         ds = open_dataset(path)

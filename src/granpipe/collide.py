@@ -102,7 +102,7 @@ def collision_scene(partner: str, speed_m_s: float, wall_speed_m_s: float = 0.0,
                            "velocities_m_s": [speed_m_s / 2.0, -speed_m_s / 2.0]}
     scene = Scene.from_dict(base)
     d_ = physics.derive(scene)
-    k, mu = (d_.k_wall, d_.mass_kg) if partner == "wall" else (d_.k_grain, d_.mass_kg / 2.0)
+    k, mu = d_.collision_constants(partner)
     duration = physics.contact_duration_s(k, mu, speed_m_s, eta_sep)
     integ = {"periods": 1, "duration_s": 1.5 * duration, **(integration or {})}
     scene = scene.replace(integration=integ)
@@ -143,7 +143,7 @@ def collide(partner: str = "wall", speed_m_s: float = 1.0, wall_speed_m_s: float
         raise RuntimeError(f"expected one contact episode, the run recorded {episodes}")
     ep = run.recordings.episodes[0]
     d = run.derived
-    k, mu = (d.k_wall, d.mass_kg) if partner == "wall" else (d.k_grain, d.mass_kg / 2.0)
+    k, mu = d.collision_constants(partner)
     restitution = ep[L.EP_EXIT_SPEED] / ep[L.EP_ENTRY_SPEED]
     e = physics.velocity_restitution(eta_sep)
     # The energy ratio comes from the final velocities, independently of the

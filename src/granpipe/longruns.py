@@ -117,7 +117,8 @@ def sweep_levels(base: Scene, gammas: Sequence[float], dwell: int, start: Scene,
 
 def _step_scene(base: Scene, gamma: float, dwell: int) -> Scene:
     """The scene of one continuation step: ``dwell`` periods at ``gamma``."""
-    return base.replace(drive={"Gamma": gamma}, integration={"periods": int(dwell), "transient_periods": SETTLE_PERIODS})
+    return base.replace(drive={"Gamma": gamma},
+                        integration={"periods": int(dwell), "transient_periods": SETTLE_PERIODS})
 
 
 def _branches(base: Scene, gammas: Sequence[float], dwell: int, start_at: Callable[[float], Scene],

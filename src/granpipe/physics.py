@@ -123,6 +123,11 @@ class Derived:
     fastest_impact_m_s: float         # guard estimate, see :func:`fastest_impact_speed_m_s`
     shortest_contact_s: float         # elastic duration at that speed, stiffest partner
 
+    def collision_constants(self, partner: str) -> tuple[float, float]:
+        """(stiffness [N/m^1.5], reduced mass [kg]) of a grain's collision with a
+        ``"wall"`` (infinitely heavy) or another ``"grain"``."""
+        return (self.k_wall, self.mass_kg) if partner == "wall" else (self.k_grain, self.mass_kg / 2.0)
+
     def as_attrs(self) -> dict[str, float]:
         return {f"derived_{k}": float(v) for k, v in self.__dict__.items()}
 

@@ -269,7 +269,7 @@ def _deep_overlap_advice(run: KernelRun, status: int) -> str:
     d = run.derived
     diameter = 2.0 * d.radius_m
     overlap = run.recordings.fault[L.FT_VALUE]
-    stiffness, reduced_mass = (d.k_wall, d.mass_kg) if status == L.OUTSIDE_TUBE else (d.k_grain, d.mass_kg / 2.0)
+    stiffness, reduced_mass = d.collision_constants("wall" if status == L.OUTSIDE_TUBE else "grain")
     speed = physics.impact_speed_for_overlap_m_s(stiffness, reduced_mass, overlap)
     return (f" ({overlap / diameter:.3g} d), beyond integration.max_overlap_fraction = "
             f"{run.params[L.P_OVERLAP_LIMIT] / diameter:.3g}: a free collision goes that deep at {speed:.3g} m/s "

@@ -76,6 +76,13 @@ def write_error(path: Path, err: BaseException) -> WriteError:
                       f"and a run with space writes it")
 
 
+def replaceable(path: Path) -> bool:
+    """Whether :func:`atomic`'s rename onto ``path`` replaces nothing or a file, not a
+    folder, a device, a pipe or a socket (as root, a write to /dev/full made it a
+    netCDF file)."""
+    return not path.exists() or path.is_file()
+
+
 @contextmanager
 def atomic(path: str | Path, errors: tuple[type[BaseException], ...] = (OSError,),
            durable: bool = True) -> Iterator[Path]:
